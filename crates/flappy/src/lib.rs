@@ -1,0 +1,30 @@
+//! Flappy Bird, faithful to the public replicas, seeded, headless and fast.
+//!
+//! * [`Rules`] holds every constant; [`Preset`] gives the replicas' values; a TOML overlay
+//!   changes single fields ([`Rules::overlay_file`]).
+//! * [`Env`] is a Gymnasium-style environment: [`Env::reset`] with a seed, [`Env::step`] with an
+//!   [`Action`], returning a [`Step`] (observation, reward, terminated, truncated, info).
+//! * [`render`] draws 80×80 grayscale frames (the CNN's input) and RGB frames for people.
+//! * [`agents`] has the simple agents, and [`arena`] plays many seeded games in parallel with
+//!   results identical to a serial run.
+//!
+//! ```
+//! use flappy::{Action, Env, Limits, Preset};
+//! let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
+//! let (obs, _) = env.reset(7);
+//! assert_eq!(obs.bird.y, 244.0);
+//! let step = env.step(Action::Flap);
+//! assert_eq!(step.obs.bird.y, 235.0); // a flap sets the velocity to −9
+//! ```
+
+pub mod agents;
+pub mod arena;
+mod game;
+pub mod render;
+mod rules;
+
+pub use game::{
+    Action, BirdBox, Crash, Env, Info, Limits, Observation, Pipe, PipeView, Scenario, Step,
+    game_seed, splitmix64,
+};
+pub use rules::{MAX_PIPES, PipeSpawn, Preset, Rules, RulesError};

@@ -1,0 +1,447 @@
+//! Every constant of the game, grouped in one [`Rules`] value, with presets taken from the
+//! public replicas and a TOML overlay (`--physics FILE`) that changes only the fields it names.
+//!
+//! Sources (see `shared/reference/peer-rules.md` in the project's workspace):
+//! * `dqn` — the DeepLearningFlappyBird replica (`game/wrapped_flappy_bird.py`), which the
+//!   paper's baselines used. Our default.
+//! * `flappy-classic` — the original pygame FlapPyBird (before its 2023 refactor).
+//! * `gymnasium` — the PyPI package flappy-bird-gymnasium 0.4.0 (`envs/flappy_bird_env.py`).
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+use thiserror::Error;
+
+/// Most pipes that can exist at once; rule sets that would need more are rejected.
+pub const MAX_PIPES: usize = 8;
+
+/// How pipes enter the screen after the initial ones.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PipeSpawn {
+    /// DQN / Classic: a new pipe appears at `spawn_x` when the first pipe's x lies in
+    /// `(screen_width − 2·pipe_spacing, screen_width − 2·pipe_spacing + pipe_speed]` (with the
+    /// defaults that is the replicas' `0 < x < 5` on their integer positions); a pipe is removed once
+    /// `x < −pipe_width`.
+    Spawn,
+    /// Gymnasium: a fixed set of pipes; one whose `x < −pipe_width` moves to `spawn_x` with a
+    /// new gap.
+    Recycle,
+}
+
+/// All the game's constants. Units: pixels and frames (30 frames per second).
+///
+/// Velocities are in pixels per frame, positive downwards (screen coordinates).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rules {
+    /// Screen width (288 in every replica).
+    pub screen_width: f64,
+    /// Screen height (512 in every replica).
+    pub screen_height: f64,
+    /// y of the ground's top edge: 0.79 · 512 = 404.48.
+    pub ground_y: f64,
+    /// Bird's left edge; it never moves horizontally (57).
+    pub bird_x: f64,
+    /// Bird sprite width (34).
+    pub bird_width: f64,
+    /// Bird sprite height (24).
+    pub bird_height: f64,
+    /// Bird's top edge at reset (244).
+    pub bird_start_y: f64,
+    /// Bird's velocity at reset (0 in DQN, −9 in Classic and Gymnasium).
+    pub bird_start_velocity: f64,
+    /// Added to the velocity on every frame without a flap (1).
+    pub gravity: f64,
+    /// A flap *sets* the velocity to this value and skips gravity that frame (−9).
+    pub flap_velocity: f64,
+    /// Velocity never exceeds this when falling (10).
+    pub max_fall_velocity: f64,
+    /// A flap only acts while the bird's y is above this value (−2 · bird height = −48).
+    pub flap_min_y: f64,
+    /// DQN clamps the bird's y at 0 (the top of the screen); the others let it fly above.
+    pub ceiling_clamp: bool,
+    /// Standard deviation of Gaussian jitter added to `flap_velocity` on each flap (0).
+    pub flap_noise_std: f64,
+    /// Standard deviation of Gaussian jitter added to `gravity` on each frame (0).
+    pub gravity_noise_std: f64,
+    /// Pipe width (52).
+    pub pipe_width: f64,
+    /// Height of each pipe sprite above and below the gap (320).
+    pub pipe_height: f64,
+    /// Vertical size of the gap between upper and lower pipe (100).
+    pub pipe_gap: f64,
+    /// Pipes move left by this many pixels per frame (4).
+    pub pipe_speed: f64,
+    /// Horizontal distance between consecutive initial pipes, and the scale of the spawn
+    /// trigger (144).
+    pub pipe_spacing: f64,
+    /// x of the first pipe at reset (288 DQN and Gymnasium, 488 Classic).
+    pub first_pipe_x: f64,
+    /// Pipes present at reset, `pipe_spacing` apart (2, Gymnasium 3).
+    pub initial_pipes: u32,
+    /// How later pipes appear.
+    pub pipe_spawn: PipeSpawn,
+    /// x where a new (or recycled) pipe appears (298 = screen width + 10; Gymnasium 397.6).
+    pub spawn_x: f64,
+    /// Smallest gap top y (100 DQN, 80 Classic).
+    pub gap_top_min: f64,
+    /// Largest gap top y (170 DQN, 221 Classic).
+    pub gap_top_max: f64,
+    /// Gap tops are drawn uniformly from `gap_top_min, gap_top_min + step, …, ≤ gap_top_max`
+    /// (10 DQN, 1 Classic).
+    pub gap_top_step: f64,
+    /// Reward per frame survived (0.1).
+    pub reward_alive: f64,
+    /// Reward for passing a pipe; replaces the frame reward (1).
+    pub reward_pipe: f64,
+    /// Reward on the crashing frame; replaces the others (−1).
+    pub reward_crash: f64,
+}
+
+/// A named preset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// DeepLearningFlappyBird (the default).
+    Dqn,
+    /// The original pygame FlapPyBird.
+    FlappyClassic,
+    /// flappy-bird-gymnasium 0.4.0.
+    Gymnasium,
+}
+
+impl Preset {
+    /// Every preset, in the order the CLI lists them.
+    pub const ALL: [Preset; 3] = [Preset::Dqn, Preset::FlappyClassic, Preset::Gymnasium];
+
+    /// The preset's CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Dqn => "dqn",
+            Preset::FlappyClassic => "flappy-classic",
+            Preset::Gymnasium => "gymnasium",
+        }
+    }
+
+    /// Looks a preset up by its CLI name.
+    pub fn from_name(name: &str) -> Result<Preset, RulesError> {
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| RulesError::UnknownPreset(name.to_string()))
+    }
+
+    /// The preset's rules.
+    pub fn rules(self) -> Rules {
+        let dqn = Rules {
+            screen_width: 288.0,
+            screen_height: 512.0,
+            ground_y: 512.0 * 0.79,
+            bird_x: 57.0,
+            bird_width: 34.0,
+            bird_height: 24.0,
+            bird_start_y: 244.0,
+            bird_start_velocity: 0.0,
+            gravity: 1.0,
+            flap_velocity: -9.0,
+            max_fall_velocity: 10.0,
+            flap_min_y: -48.0,
+            ceiling_clamp: true,
+            flap_noise_std: 0.0,
+            gravity_noise_std: 0.0,
+            pipe_width: 52.0,
+            pipe_height: 320.0,
+            pipe_gap: 100.0,
+            pipe_speed: 4.0,
+            pipe_spacing: 144.0,
+            first_pipe_x: 288.0,
+            initial_pipes: 2,
+            pipe_spawn: PipeSpawn::Spawn,
+            spawn_x: 298.0,
+            gap_top_min: 100.0,
+            gap_top_max: 170.0,
+            gap_top_step: 10.0,
+            reward_alive: 0.1,
+            reward_pipe: 1.0,
+            reward_crash: -1.0,
+        };
+        match self {
+            Preset::Dqn => dqn,
+            Preset::FlappyClassic => Rules {
+                bird_start_velocity: -9.0,
+                ceiling_clamp: false,
+                first_pipe_x: 488.0,
+                gap_top_min: 80.0,
+                gap_top_max: 221.0,
+                gap_top_step: 1.0,
+                ..dqn
+            },
+            Preset::Gymnasium => Rules {
+                bird_start_velocity: -9.0,
+                ceiling_clamp: false,
+                initial_pipes: 3,
+                pipe_spawn: PipeSpawn::Recycle,
+                spawn_x: 288.0 + 52.0 + 57.6,
+                ..dqn
+            },
+        }
+    }
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why a rule set was refused.
+#[derive(Debug, Error)]
+pub enum RulesError {
+    /// The preset name is not one of [`Preset::ALL`].
+    #[error("unknown preset `{0}` (expected one of: dqn, flappy-classic, gymnasium)")]
+    UnknownPreset(String),
+    /// The physics file could not be read.
+    #[error("cannot read physics file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The TOML did not parse or named an unknown field.
+    #[error("invalid physics file {path}: {message}")]
+    Parse {
+        /// The file (or `<string>`).
+        path: String,
+        /// The parser's message, one line.
+        message: String,
+    },
+    /// A field has a value the game cannot run with.
+    #[error("invalid value for `{field}`: {reason}")]
+    Invalid {
+        /// The offending field.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+fn invalid(field: &'static str, reason: impl Into<String>) -> RulesError {
+    RulesError::Invalid {
+        field,
+        reason: reason.into(),
+    }
+}
+
+impl Default for Rules {
+    fn default() -> Self {
+        Preset::Dqn.rules()
+    }
+}
+
+impl Rules {
+    /// Applies a TOML overlay on `base`. The text may name a `preset = "…"` to start from
+    /// instead of `base`; every other key must be a field of [`Rules`]. The result is validated.
+    pub fn overlay_toml(base: &Rules, text: &str, origin: &str) -> Result<Rules, RulesError> {
+        let parse_err = |message: String| RulesError::Parse {
+            path: origin.to_string(),
+            message: message.lines().next().unwrap_or("").trim().to_string(),
+        };
+        let mut patch: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            // The parser's first line names the location; the rest is a source excerpt.
+            parse_err(e.message().to_string())
+        })?;
+        let start = match patch.remove("preset") {
+            Some(toml::Value::String(name)) => Preset::from_name(&name)?.rules(),
+            Some(_) => return Err(parse_err("`preset` must be a string".into())),
+            None => base.clone(),
+        };
+        let mut merged = toml::Table::try_from(&start).map_err(|e| parse_err(e.to_string()))?;
+        for (key, value) in patch {
+            if !merged.contains_key(&key) {
+                return Err(parse_err(format!("unknown field `{key}`")));
+            }
+            // TOML writes 10 as an integer; the fields are floats, so widen integers given
+            // for float fields.
+            let value = match (&merged[&key], value) {
+                (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+                (_, v) => v,
+            };
+            merged.insert(key, value);
+        }
+        let rules: Rules = merged
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_err(e.message().to_string()))?;
+        rules.validate()?;
+        Ok(rules)
+    }
+
+    /// Reads a TOML overlay from a file (see [`Rules::overlay_toml`]).
+    pub fn overlay_file(base: &Rules, path: &Path) -> Result<Rules, RulesError> {
+        let text = std::fs::read_to_string(path).map_err(|source| RulesError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Rules::overlay_toml(base, &text, &path.display().to_string())
+    }
+
+    /// The rules as TOML (every field), e.g. to start a physics file from.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("Rules always serialises")
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), RulesError> {
+        let fields: [(&'static str, f64); 27] = [
+            ("screen_width", self.screen_width),
+            ("screen_height", self.screen_height),
+            ("ground_y", self.ground_y),
+            ("bird_x", self.bird_x),
+            ("bird_width", self.bird_width),
+            ("bird_height", self.bird_height),
+            ("bird_start_y", self.bird_start_y),
+            ("bird_start_velocity", self.bird_start_velocity),
+            ("gravity", self.gravity),
+            ("flap_velocity", self.flap_velocity),
+            ("max_fall_velocity", self.max_fall_velocity),
+            ("flap_min_y", self.flap_min_y),
+            ("flap_noise_std", self.flap_noise_std),
+            ("gravity_noise_std", self.gravity_noise_std),
+            ("pipe_width", self.pipe_width),
+            ("pipe_height", self.pipe_height),
+            ("pipe_gap", self.pipe_gap),
+            ("pipe_speed", self.pipe_speed),
+            ("pipe_spacing", self.pipe_spacing),
+            ("first_pipe_x", self.first_pipe_x),
+            ("spawn_x", self.spawn_x),
+            ("gap_top_min", self.gap_top_min),
+            ("gap_top_max", self.gap_top_max),
+            ("gap_top_step", self.gap_top_step),
+            ("reward_alive", self.reward_alive),
+            ("reward_pipe", self.reward_pipe),
+            ("reward_crash", self.reward_crash),
+        ];
+        for (name, value) in fields {
+            if !value.is_finite() {
+                return Err(invalid(
+                    name,
+                    format!("must be a finite number, got {value}"),
+                ));
+            }
+        }
+        let positive = [
+            ("screen_width", self.screen_width),
+            ("screen_height", self.screen_height),
+            ("bird_width", self.bird_width),
+            ("bird_height", self.bird_height),
+            ("gravity", self.gravity),
+            ("max_fall_velocity", self.max_fall_velocity),
+            ("pipe_width", self.pipe_width),
+            ("pipe_height", self.pipe_height),
+            ("pipe_gap", self.pipe_gap),
+            ("pipe_speed", self.pipe_speed),
+            ("pipe_spacing", self.pipe_spacing),
+            ("gap_top_step", self.gap_top_step),
+        ];
+        for (name, value) in positive {
+            if value <= 0.0 {
+                return Err(invalid(name, format!("must be > 0, got {value}")));
+            }
+        }
+        for (name, value) in [
+            ("flap_noise_std", self.flap_noise_std),
+            ("gravity_noise_std", self.gravity_noise_std),
+        ] {
+            if value < 0.0 {
+                return Err(invalid(name, format!("must be >= 0, got {value}")));
+            }
+        }
+        if self.ground_y <= 0.0 || self.ground_y > self.screen_height {
+            return Err(invalid("ground_y", "must lie inside the screen"));
+        }
+        if self.flap_velocity >= 0.0 {
+            return Err(invalid(
+                "flap_velocity",
+                format!(
+                    "must be negative (upwards) so a flap can lift the bird, got {}",
+                    self.flap_velocity
+                ),
+            ));
+        }
+        if self.pipe_gap <= self.bird_height {
+            return Err(invalid(
+                "pipe_gap",
+                format!(
+                    "must be taller than the bird ({}), got {}",
+                    self.bird_height, self.pipe_gap
+                ),
+            ));
+        }
+        if self.gap_top_min < 0.0 {
+            return Err(invalid("gap_top_min", "must be >= 0"));
+        }
+        if self.gap_top_max < self.gap_top_min {
+            return Err(invalid("gap_top_max", "must be >= gap_top_min"));
+        }
+        if self.gap_top_max + self.pipe_gap > self.ground_y {
+            return Err(invalid(
+                "pipe_gap",
+                format!(
+                    "gap_top_max + pipe_gap = {} reaches the ground at {}: the gap must fit on screen",
+                    self.gap_top_max + self.pipe_gap,
+                    self.ground_y
+                ),
+            ));
+        }
+        if self.bird_start_y + self.bird_height >= self.ground_y - 1.0 || self.bird_start_y < 0.0 {
+            return Err(invalid(
+                "bird_start_y",
+                "the bird must start on screen above the ground",
+            ));
+        }
+        if self.pipe_spacing < self.pipe_width {
+            return Err(invalid("pipe_spacing", "must be at least pipe_width"));
+        }
+        if self.initial_pipes == 0 || self.initial_pipes as usize > MAX_PIPES {
+            return Err(invalid(
+                "initial_pipes",
+                format!("must be in 1..={MAX_PIPES}"),
+            ));
+        }
+        let on_screen = ((self.spawn_x.max(self.screen_width) + self.pipe_width)
+            / self.pipe_spacing)
+            .ceil() as usize
+            + 2;
+        if on_screen > MAX_PIPES {
+            return Err(invalid(
+                "pipe_spacing",
+                format!("too small: more than {MAX_PIPES} pipes would be on screen"),
+            ));
+        }
+        // The bird must be able to climb from the lowest gap to the highest one between two
+        // pipes: flapping every frame rises |flap_velocity| px per frame.
+        let frames_between = (self.pipe_spacing - self.pipe_width) / self.pipe_speed;
+        let climb = -self.flap_velocity * frames_between;
+        if climb < self.gap_top_max - self.gap_top_min {
+            return Err(invalid(
+                "flap_velocity",
+                format!(
+                    "a bird flapping every frame climbs only {climb:.1} px between pipes, less than the gap range {}",
+                    self.gap_top_max - self.gap_top_min
+                ),
+            ));
+        }
+        if self.pipe_spawn == PipeSpawn::Recycle && self.spawn_x < self.screen_width {
+            return Err(invalid(
+                "spawn_x",
+                "recycled pipes must reappear off screen (>= screen_width)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The number of distinct gap-top values.
+    pub fn gap_top_choices(&self) -> u64 {
+        ((self.gap_top_max - self.gap_top_min) / self.gap_top_step + 1e-9).floor() as u64 + 1
+    }
+}

@@ -1,0 +1,188 @@
+//! Config overlay and validation; the renderer and frame stacker.
+
+use flappy::render::{
+    FRAME_LEN, FrameStack, GRAY_BIRD, GRAY_GROUND, GRAY_PIPE, GRAY_SKY, SIDE, render_rgb, render80,
+};
+use flappy::{Env, Limits, Pipe, Preset, Rules, RulesError, Scenario};
+
+fn overlay(text: &str) -> Result<Rules, RulesError> {
+    Rules::overlay_toml(&Preset::Dqn.rules(), text, "test.toml")
+}
+
+fn error_of(text: &str) -> String {
+    overlay(text).expect_err(text).to_string()
+}
+
+#[test]
+fn overlay_changes_only_named_fields() {
+    let r = overlay("gravity = 0.5\nflap_velocity = -7\npipe_gap = 120").unwrap();
+    let base = Preset::Dqn.rules();
+    assert_eq!(r.gravity, 0.5);
+    assert_eq!(
+        r.flap_velocity, -7.0,
+        "integers are widened for float fields"
+    );
+    assert_eq!(r.pipe_gap, 120.0);
+    assert_eq!(
+        Rules {
+            gravity: 1.0,
+            flap_velocity: -9.0,
+            pipe_gap: 100.0,
+            ..r
+        },
+        base
+    );
+}
+
+#[test]
+fn overlay_can_start_from_another_preset() {
+    let r = overlay("preset = \"flappy-classic\"\npipe_speed = 3").unwrap();
+    assert_eq!(
+        r,
+        Rules {
+            pipe_speed: 3.0,
+            ..Preset::FlappyClassic.rules()
+        }
+    );
+    assert!(error_of("preset = \"nope\"").contains("unknown preset `nope`"));
+}
+
+#[test]
+fn presets_are_valid_and_round_trip_through_toml() {
+    for p in Preset::ALL {
+        let rules = p.rules();
+        rules.validate().unwrap();
+        assert_eq!(
+            Rules::overlay_toml(&Preset::Dqn.rules(), &rules.to_toml(), "x").unwrap(),
+            rules
+        );
+        assert_eq!(Preset::from_name(p.name()).unwrap(), p);
+    }
+}
+
+#[test]
+fn bad_configs_name_the_field() {
+    let cases = [
+        ("gravty = 1", "unknown field `gravty`"),
+        ("gravity = nan", "`gravity`"),
+        ("pipe_gap = -5", "`pipe_gap`"),
+        ("pipe_gap = 20", "taller than the bird"),
+        ("pipe_gap = 600", "`pipe_gap`"),
+        ("pipe_speed = 0", "`pipe_speed`"),
+        ("flap_velocity = 3", "`flap_velocity`"),
+        ("flap_velocity = -0.1", "climbs only"),
+        ("flap_noise_std = -1", "`flap_noise_std`"),
+        ("gravity = \"strong\"", "invalid physics file test.toml"),
+        ("gravity = ", "invalid physics file test.toml"),
+        ("pipe_spacing = 10", "`pipe_spacing`"),
+        ("gap_top_max = 50", "`gap_top_max`"),
+    ];
+    for (text, want) in cases {
+        let err = error_of(text);
+        assert!(err.contains(want), "{text:?} gave {err:?}, wanted {want:?}");
+        assert!(!err.contains('\n'), "error must be one line: {err:?}");
+    }
+}
+
+#[test]
+fn missing_file_is_a_clear_error() {
+    let err = Rules::overlay_file(&Preset::Dqn.rules(), std::path::Path::new("/no/such.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("cannot read physics file /no/such.toml"),
+        "{err}"
+    );
+}
+
+fn scripted(bird_y: f64, pipes: Vec<Pipe>) -> Env {
+    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
+    env.reset_to(
+        &Scenario {
+            bird_y,
+            bird_velocity: 0.0,
+            pipes,
+        },
+        0,
+    );
+    env
+}
+
+#[test]
+fn frame80_draws_bird_pipes_and_ground_where_they_are() {
+    let env = scripted(
+        256.0,
+        vec![Pipe {
+            x: 144.0,
+            gap_top: 128.0,
+        }],
+    );
+    let mut f = [0u8; FRAME_LEN];
+    render80(&env, &mut f);
+    let at = |x: f64, y: f64| {
+        f[(y * SIDE as f64 / 512.0) as usize * SIDE + (x * SIDE as f64 / 288.0) as usize]
+    };
+    assert!(
+        f.iter()
+            .all(|v| [GRAY_SKY, GRAY_PIPE, GRAY_GROUND, GRAY_BIRD].contains(v))
+    );
+    assert_eq!(at(70.0, 265.0), GRAY_BIRD, "bird centre");
+    assert_eq!(at(170.0, 60.0), GRAY_PIPE, "upper pipe");
+    assert_eq!(at(170.0, 180.0), GRAY_SKY, "inside the gap");
+    assert_eq!(at(170.0, 300.0), GRAY_PIPE, "lower pipe");
+    assert_eq!(at(250.0, 100.0), GRAY_SKY, "right of the pipe");
+    assert_eq!(at(20.0, 480.0), GRAY_GROUND);
+    // The bird is 34×24 px, so 80/288·34 ≈ 9 by 80/512·24 ≈ 4 pixels.
+    let bird_px = f.iter().filter(|&&v| v == GRAY_BIRD).count();
+    assert!((30..=50).contains(&bird_px), "bird covers {bird_px} px");
+}
+
+#[test]
+fn frame80_bird_moves_with_the_state() {
+    let mut hi = [0u8; FRAME_LEN];
+    let mut lo = [0u8; FRAME_LEN];
+    render80(&scripted(100.0, vec![]), &mut hi);
+    render80(&scripted(300.0, vec![]), &mut lo);
+    let top_row = |f: &[u8]| f.iter().position(|&v| v == GRAY_BIRD).unwrap() / SIDE;
+    assert_eq!(top_row(&hi), (100.0f64 * 80.0 / 512.0).round() as usize);
+    assert_eq!(top_row(&lo), (300.0f64 * 80.0 / 512.0).round() as usize);
+}
+
+#[test]
+fn rgb_frame_has_screen_size_and_a_yellow_bird() {
+    let img = render_rgb(&scripted(
+        200.0,
+        vec![Pipe {
+            x: 150.0,
+            gap_top: 150.0,
+        }],
+    ));
+    assert_eq!(
+        (img.width, img.height, img.pixels.len()),
+        (288, 512, 288 * 512 * 3)
+    );
+    let px = |x: usize, y: usize| &img.pixels[(y * 288 + x) * 3..(y * 288 + x) * 3 + 3];
+    assert_eq!(px(65, 212), &[250, 200, 40]);
+    assert_eq!(px(10, 10), &[78, 192, 202]);
+}
+
+#[test]
+fn stack_is_oldest_to_newest() {
+    let frame = |v: u8| [v; FRAME_LEN];
+    let mut stack = FrameStack::default();
+    stack.reset(&frame(1));
+    let mut out = vec![0u8; 4 * FRAME_LEN];
+    stack.write_to(&mut out);
+    assert!(out.iter().all(|&v| v == 1));
+    for v in 2..=6 {
+        stack.push(&frame(v));
+    }
+    stack.write_to(&mut out);
+    for (i, want) in [3u8, 4, 5, 6].into_iter().enumerate() {
+        assert!(
+            out[i * FRAME_LEN..(i + 1) * FRAME_LEN]
+                .iter()
+                .all(|&v| v == want)
+        );
+    }
+}
