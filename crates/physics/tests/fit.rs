@@ -1,0 +1,165 @@
+//! The fit recovers known constants from play it did not see the rules of.
+
+use flappy::{Action, Env, Limits, Preset, Rules};
+use physics::{EffectKind, Observer};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Plays `frames` frames with a controller that keeps the bird mid-screen (flapping at random
+/// when low) and feeds an observer; restarts the game after a crash, as a bot would.
+fn observe(rules: Rules, frames: usize, seed: u64) -> Observer {
+    let mut env = Env::new(rules, Limits::default());
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let (mut obs, _) = env.reset(seed);
+    let mut observer = Observer::new();
+    observer.new_game(&obs);
+    for t in 0..frames {
+        let low = obs.bird.y > 200.0;
+        let action = if low && rng.random_bool(0.4) {
+            Action::Flap
+        } else {
+            Action::Idle
+        };
+        let step = env.step(action);
+        observer.observe(action.index(), &step.obs);
+        obs = step.obs;
+        if step.terminated || step.truncated {
+            (obs, _) = env.reset(seed + t as u64);
+            observer.new_game(&obs);
+        }
+    }
+    observer
+}
+
+fn close(what: &str, got: f64, want: f64, tol: f64) {
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: fitted {got}, true {want}"
+    );
+}
+
+#[test]
+fn recovers_the_dqn_constants_exactly() {
+    let obs = observe(Preset::Dqn.rules(), 600, 1);
+    let m = obs.model();
+    assert!(m.defaults_in_use.is_empty(), "{:?}", m.defaults_in_use);
+    close("gravity", m.idle.gamma.mean, 1.0, 1e-9);
+    assert_eq!(m.flap.kind, EffectKind::Set);
+    close("flap", m.flap.gamma.mean, -9.0, 1e-9);
+    assert!(m.flap.residual_add > 1.0, "add hypothesis should fit badly");
+    assert_eq!(m.max_fall, Some(10.0));
+    close("pipe speed", m.pipe_speed.mean, 4.0, 1e-9);
+    assert!((144.0..=152.0).contains(&m.pipe_spacing.mean));
+    assert_eq!((m.gap_size, m.pipe_width), (100.0, 52.0));
+    assert!(
+        m.gap_tops
+            .iter()
+            .all(|g| (100.0..=170.0).contains(g) && g % 10.0 == 0.0)
+    );
+}
+
+#[test]
+fn recovers_changed_physics_with_noise() {
+    let rules = Rules {
+        gravity: 0.7,
+        flap_velocity: -7.5,
+        max_fall_velocity: 8.0,
+        pipe_speed: 3.0,
+        pipe_gap: 130.0,
+        flap_noise_std: 0.4,
+        ..Preset::Dqn.rules()
+    };
+    rules.validate().unwrap();
+    let obs = observe(rules, 3000, 2);
+    let m = obs.model();
+    close("gravity", m.idle.gamma.mean, 0.7, 0.02);
+    assert_eq!(m.flap.kind, EffectKind::Set);
+    close("flap", m.flap.gamma.mean, -7.5, 0.1);
+    close("flap noise", m.flap.gamma.std, 0.4, 0.1);
+    close("max fall", m.max_fall.unwrap(), 8.0, 1e-9);
+    close("pipe speed", m.pipe_speed.mean, 3.0, 1e-9);
+    assert_eq!(m.gap_size, 130.0);
+}
+
+#[test]
+fn gravity_noise_shows_in_the_spread() {
+    let rules = Rules {
+        gravity_noise_std: 0.2,
+        ..Preset::Dqn.rules()
+    };
+    let m = observe(rules, 3000, 3).model().clone();
+    close("gravity", m.idle.gamma.mean, 1.0, 0.03);
+    close("gravity sd", m.idle.gamma.std, 0.2, 0.05);
+}
+
+#[test]
+fn ceiling_clamp_is_detected_only_where_it_exists() {
+    // Flap every frame from the start: the bird reaches the top quickly.
+    let run = |rules: Rules| {
+        let mut env = Env::new(rules, Limits::default());
+        let (obs, _) = env.reset(0);
+        let mut o = Observer::new();
+        o.new_game(&obs);
+        for t in 0..60 {
+            let a = if t % 3 == 0 {
+                Action::Flap
+            } else {
+                Action::Idle
+            };
+            let s = env.step(a);
+            o.observe(a.index(), &s.obs);
+        }
+        o.model().ceiling_clamp
+    };
+    assert!(run(Preset::Dqn.rules()));
+    assert!(!run(Preset::FlappyClassic.rules()));
+}
+
+#[test]
+fn an_adding_action_is_recognised_as_adding() {
+    // A synthetic world where the "flap" adds −3 to the velocity: the fit must say "adds".
+    let mut o = Observer::new();
+    let (mut y, mut v) = (200.0, 0.0);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let mk = |y: f64| {
+        flappy::Observation::new(
+            flappy::BirdBox {
+                x: 57.0,
+                y,
+                w: 34.0,
+                h: 24.0,
+            },
+            &[],
+            404.48,
+            288.0,
+            512.0,
+        )
+    };
+    o.new_game(&mk(y));
+    for _ in 0..300 {
+        let flap = y > 200.0 && rng.random_bool(0.5);
+        v = if flap { v - 3.0 } else { (v + 0.5f64).min(6.0) };
+        y += v;
+        o.observe(usize::from(flap), &mk(y));
+    }
+    let m = o.model();
+    assert_eq!(m.flap.kind, EffectKind::Add, "{m}");
+    close("thrust", m.flap.gamma.mean, -3.0, 1e-9);
+    close("gravity", m.idle.gamma.mean, 0.5, 1e-9);
+}
+
+#[test]
+fn defaults_are_reported_until_data_arrives() {
+    let env = Env::new(Preset::Dqn.rules(), Limits::default());
+    let mut o = Observer::new();
+    o.new_game(&env.observation());
+    let d = &o.model().defaults_in_use;
+    assert!(d.contains(&"gravity") && d.contains(&"flap"), "{d:?}");
+    // Converges within the first seconds (here: 3 s of the controller's play).
+    let o = observe(Preset::Dqn.rules(), 90, 5);
+    assert!(
+        o.model().defaults_in_use.is_empty(),
+        "{:?}",
+        o.model().defaults_in_use
+    );
+}
