@@ -1,3 +1,28 @@
+//! `pbbot`: the command line. It only parses flags and wires the libraries together.
+
+mod bench;
+mod cli;
+mod output;
+
+use anyhow::Result;
+use clap::Parser;
+
 fn main() {
-    println!("Hello, world!");
+    let args = cli::Cli::parse();
+    if let Err(e) = run(args) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(args: cli::Cli) -> Result<()> {
+    use cli::Command;
+    match args.command {
+        Command::Demo(a) => cli::demo(a),
+        Command::Play(a) => cli::play(a),
+        Command::Eval(a) => cli::eval(a),
+        Command::Fit(a) => cli::fit(a),
+        Command::Rules(a) => cli::rules(a),
+        Command::Bench(a) => bench::run(a),
+    }
 }

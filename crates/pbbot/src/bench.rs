@@ -1,0 +1,132 @@
+//! `pbbot bench`: throughput of the env, the renderer and the planner's rollouts, as medians
+//! of repeated runs.
+
+use crate::cli::BenchArgs;
+use crate::output::median;
+use anyhow::{bail, Result};
+use flappy::render::{render80, FRAME_LEN};
+use flappy::{Action, Env, Limits, Preset};
+use physics::Observer;
+use planner::flappy_sim::FlappySim;
+use planner::{decide, Budget, Options};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::hint::black_box;
+use std::time::Instant;
+
+#[derive(Serialize)]
+struct Report {
+    env_steps_per_s: f64,
+    render80_frames_per_s: f64,
+    rollout_steps_per_s: f64,
+    rollout_steps_per_s_all_cores: f64,
+    cores: usize,
+    repeats: usize,
+}
+
+/// Runs `f` (which returns how many units it did) `repeats` times; median units per second.
+fn rate(repeats: usize, mut f: impl FnMut() -> u64) -> f64 {
+    let rates: Vec<f64> = (0..repeats)
+        .map(|_| {
+            let t = Instant::now();
+            let n = f();
+            n as f64 / t.elapsed().as_secs_f64()
+        })
+        .collect();
+    median(&rates)
+}
+
+/// A keep-alive policy so the env runs long games without crashing early.
+fn hover(obs: &flappy::Observation) -> Action {
+    let next = obs.pipes().iter().find(|p| p.x + p.width > obs.bird.x);
+    let target = next.map_or(250.0, |p| p.gap_bottom - obs.bird.h - 14.0);
+    if obs.bird.y > target { Action::Flap } else { Action::Idle }
+}
+
+fn env_steps(n: u64) -> u64 {
+    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
+    let (mut obs, _) = env.reset(1);
+    let mut seed = 1;
+    for _ in 0..n {
+        let s = env.step(hover(&obs));
+        obs = s.obs;
+        if s.terminated {
+            seed += 1;
+            obs = env.reset(seed).0;
+        }
+    }
+    black_box(obs);
+    n
+}
+
+fn render_frames(n: u64) -> u64 {
+    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
+    env.reset(3);
+    for _ in 0..30 {
+        env.step(Action::Idle);
+    }
+    let mut frame = [0u8; FRAME_LEN];
+    for _ in 0..n {
+        render80(black_box(&env), &mut frame);
+        black_box(&frame);
+    }
+    n
+}
+
+/// A mid-game decision context: the observer has watched some play, pipes are on screen.
+fn planning_world(cap: usize) -> FlappySim {
+    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
+    let (mut obs, _) = env.reset(5);
+    let mut o = Observer::new();
+    o.new_game(&obs);
+    for _ in 0..60 {
+        let a = hover(&obs);
+        obs = env.step(a).obs;
+        o.observe(a.index(), &obs);
+    }
+    FlappySim::new(o.model(), &obs, o.velocity(), cap)
+}
+
+fn rollout_steps(sim: &FlappySim, samples: u64, seed: u64) -> u64 {
+    let opts = Options { parallel: false, ..Options::improved() };
+    decide(sim, &[1.0, 1.0], Budget::Samples(samples), &opts, seed).plan_steps
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    if a.repeats == 0 || !(a.scale.is_finite() && a.scale > 0.0) {
+        bail!("--repeats must be ≥ 1 and --scale a positive number");
+    }
+    let scaled = |n: f64| ((n * a.scale) as u64).max(1);
+    let env_steps_per_s = rate(a.repeats, || env_steps(scaled(2e6)));
+    let render80_frames_per_s = rate(a.repeats, || render_frames(scaled(5e4)));
+    let sim = planning_world(Options::improved().horizon_cap);
+    let rollout_steps_per_s = rate(a.repeats, || rollout_steps(&sim, scaled(2e4), 1));
+    let cores = rayon::current_num_threads();
+    let rollout_steps_per_s_all_cores = rate(a.repeats, || {
+        (0..cores as u64 * 4)
+            .into_par_iter()
+            .map(|i| rollout_steps(&sim, scaled(2e4) / 4, i))
+            .sum()
+    });
+    let report = Report {
+        env_steps_per_s,
+        render80_frames_per_s,
+        rollout_steps_per_s,
+        rollout_steps_per_s_all_cores,
+        cores,
+        repeats: a.repeats,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("env steps/s (1 core, no rendering)   {:>14.0}", report.env_steps_per_s);
+        println!("80x80 frames/s (1 core)              {:>14.0}", report.render80_frames_per_s);
+        println!("rollout plan-steps/s (1 core)        {:>14.0}", report.rollout_steps_per_s);
+        println!(
+            "rollout plan-steps/s ({} cores)       {:>14.0}",
+            report.cores, report.rollout_steps_per_s_all_cores
+        );
+    }
+    Ok(())
+}
+

@@ -1,0 +1,559 @@
+//! Flags and the subcommands that use them.
+
+use crate::output::{atomic_write, print_table, summarise, Summary};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use flappy::agents::{Agent, FlapEvery, Idle, RandomAgent};
+use flappy::arena::{play_game, play_games};
+use flappy::{Limits, Preset, Rules};
+use indicatif::{ProgressBar, ProgressStyle};
+use planner::agent::{PbAgent, UniformPrior};
+use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Mode, Options};
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+/// Bots that think about physics: probabilistic-programming agents for Flappy Bird.
+#[derive(Parser)]
+#[command(name = "pbbot", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// The demo: PB-Uniform in both planner modes at ε = 1.5 ms on a few seeds, as a table.
+    Demo(DemoArgs),
+    /// Play one game and print what happened.
+    Play(PlayArgs),
+    /// Play many seeded games in parallel and summarise the scores.
+    Eval(EvalArgs),
+    /// Watch an agent play and print the physics model fitted from what it saw.
+    Fit(FitArgs),
+    /// Print a preset's rules as TOML (a starting point for `--physics FILE`).
+    Rules(RulesArgs),
+    /// Measure env, renderer and rollout throughput.
+    Bench(BenchArgs),
+}
+
+/// Which game: a preset and an optional TOML overlay.
+#[derive(Args, Clone)]
+pub struct GameArgs {
+    /// Rule preset: dqn (default), flappy-classic, gymnasium.
+    #[arg(long, default_value = "dqn")]
+    pub preset: String,
+    /// TOML file overriding single fields of the preset (see `pbbot rules`).
+    #[arg(long, value_name = "FILE")]
+    pub physics: Option<PathBuf>,
+    /// End a game once this many pipes are passed (truncated).
+    #[arg(long)]
+    pub max_score: Option<u32>,
+    /// End a game after this many frames (truncated).
+    #[arg(long)]
+    pub max_frames: Option<u64>,
+}
+
+impl GameArgs {
+    pub fn rules(&self) -> Result<Rules> {
+        let base = Preset::from_name(&self.preset)?.rules();
+        Ok(match &self.physics {
+            Some(path) => Rules::overlay_file(&base, path)?,
+            None => base,
+        })
+    }
+
+    pub fn limits(&self) -> Limits {
+        Limits { max_score: self.max_score, max_frames: self.max_frames }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ModeArg {
+    Paper,
+    Improved,
+}
+
+/// Which agent and, for PB agents, how it plans.
+#[derive(Args, Clone)]
+pub struct AgentArgs {
+    /// idle | random[:P] | flap-every-N | pb-uniform
+    #[arg(long, default_value = "pb-uniform")]
+    pub agent: String,
+    /// Planner mode: `paper` is Algorithm 1 as printed; `improved` adds our changes.
+    #[arg(long, value_enum, default_value = "improved")]
+    pub mode: ModeArg,
+    /// ε: wall-clock budget per decision in milliseconds (the paper's mode) [default: 1.5].
+    #[arg(long, conflicts_with = "budget_samples")]
+    pub budget_ms: Option<f64>,
+    /// N: plans sampled per decision (deterministic for a seed on any machine).
+    #[arg(long)]
+    pub budget_samples: Option<u64>,
+    /// c: initial simulation horizon in frames [mode default: 20].
+    #[arg(long)]
+    pub horizon: Option<usize>,
+    /// δ: horizon growth per surviving plan [mode default: 1].
+    #[arg(long)]
+    pub horizon_step: Option<usize>,
+    /// Horizon cap in frames [mode default: 90].
+    #[arg(long)]
+    pub horizon_cap: Option<usize>,
+    /// α₀ of the uniform prior.
+    #[arg(long, default_value_t = 1.0)]
+    pub alpha0: f64,
+    /// Override: α update rule.
+    #[arg(long, value_enum)]
+    pub alpha_update: Option<AlphaUpdateArg>,
+    /// Override: decision rule.
+    #[arg(long, value_enum)]
+    pub decision: Option<DecisionArg>,
+    /// Override: fallback when no plan survives.
+    #[arg(long, value_enum)]
+    pub fallback: Option<FallbackArg>,
+    /// Override: common random numbers across first actions (true/false).
+    #[arg(long)]
+    pub paired: Option<bool>,
+    /// Samples per synchronous round (α and h update between rounds).
+    #[arg(long)]
+    pub round: Option<usize>,
+    /// Spread each round's samples over all cores.
+    #[arg(long)]
+    pub parallel_samples: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum AlphaUpdateArg {
+    Raw,
+    Normalized,
+    Frozen,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum DecisionArg {
+    Count,
+    Rate,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum FallbackArg {
+    Idle,
+    Longest,
+}
+
+impl AgentArgs {
+    pub fn is_planner(&self) -> bool {
+        self.agent.starts_with("pb-")
+    }
+
+    pub fn mode(&self) -> Mode {
+        match self.mode {
+            ModeArg::Paper => Mode::Paper,
+            ModeArg::Improved => Mode::Improved,
+        }
+    }
+
+    pub fn budget(&self) -> Result<Budget> {
+        Ok(match (self.budget_ms, self.budget_samples) {
+            (Some(ms), _) => {
+                if !(ms.is_finite() && ms > 0.0) {
+                    bail!("--budget-ms must be a positive number of milliseconds, got {ms}");
+                }
+                Budget::Millis(ms)
+            }
+            (None, Some(0)) => bail!("--budget-samples must be at least 1"),
+            (None, Some(n)) => Budget::Samples(n),
+            (None, None) => Budget::Millis(1.5),
+        })
+    }
+
+    pub fn budget_label(&self) -> Result<String> {
+        Ok(match self.budget()? {
+            Budget::Millis(ms) => format!("{ms}ms"),
+            Budget::Samples(n) => format!("N={n}"),
+        })
+    }
+
+    pub fn options(&self) -> Result<Options> {
+        let mut o = Options::for_mode(self.mode());
+        if let Some(c) = self.horizon {
+            o.initial_horizon = c;
+        }
+        if let Some(d) = self.horizon_step {
+            o.horizon_step = d;
+        }
+        if let Some(cap) = self.horizon_cap {
+            o.horizon_cap = cap;
+        }
+        if o.initial_horizon == 0 || o.horizon_cap == 0 {
+            bail!("--horizon and --horizon-cap must be at least 1");
+        }
+        if o.horizon_cap > 10_000 {
+            bail!("--horizon-cap must be at most 10000 frames");
+        }
+        if let Some(a) = self.alpha_update {
+            o.alpha_update = match a {
+                AlphaUpdateArg::Raw => AlphaUpdate::Raw,
+                AlphaUpdateArg::Normalized => AlphaUpdate::Normalized,
+                AlphaUpdateArg::Frozen => AlphaUpdate::Frozen,
+            };
+        }
+        if let Some(d) = self.decision {
+            o.decision = match d {
+                DecisionArg::Count => DecisionRule::Count,
+                DecisionArg::Rate => DecisionRule::Rate,
+            };
+        }
+        if let Some(f) = self.fallback {
+            o.fallback = match f {
+                FallbackArg::Idle => Fallback::Idle,
+                FallbackArg::Longest => Fallback::Longest,
+            };
+        }
+        if let Some(p) = self.paired {
+            o.paired_first_action = p;
+        }
+        if let Some(r) = self.round {
+            if r == 0 {
+                bail!("--round must be at least 1");
+            }
+            o.round = r;
+        }
+        o.parallel = self.parallel_samples;
+        Ok(o)
+    }
+
+    /// A factory of fresh agents (one per game), validating every flag up front.
+    pub fn factory(&self) -> Result<Box<dyn Fn() -> Box<dyn Agent> + Sync>> {
+        let name = self.agent.clone();
+        if let Some(rest) = name.strip_prefix("flap-every-") {
+            let n: u64 = rest
+                .parse()
+                .ok()
+                .filter(|n| *n >= 1)
+                .with_context(|| format!("bad agent `{name}`: expected flap-every-N with N ≥ 1"))?;
+            return Ok(Box::new(move || Box::new(FlapEvery::new(n))));
+        }
+        if name == "random" || name.starts_with("random:") {
+            let p = match name.strip_prefix("random:") {
+                Some(p) => p
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|p| (0.0..=1.0).contains(p))
+                    .with_context(|| format!("bad agent `{name}`: expected random:P with 0 ≤ P ≤ 1"))?,
+                None => 0.1,
+            };
+            return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
+        }
+        match name.as_str() {
+            "idle" => Ok(Box::new(|| Box::new(Idle))),
+            "pb-uniform" => {
+                let (opts, budget, alpha0) = (self.options()?, self.budget()?, self.alpha0);
+                if !(alpha0.is_finite() && alpha0 > 0.0) {
+                    bail!("--alpha0 must be a positive number, got {alpha0}");
+                }
+                Ok(Box::new(move || {
+                    Box::new(PbAgent::new(
+                        "pb-uniform",
+                        Box::new(UniformPrior { alpha0 }),
+                        opts,
+                        budget,
+                    ))
+                }))
+            }
+            "pb-cnn" => bail!("agent `pb-cnn` needs a trained prior, which this build does not have yet"),
+            other => bail!(
+                "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform)"
+            ),
+        }
+    }
+
+    fn labels(&self) -> Result<(Option<String>, Option<String>)> {
+        if self.is_planner() {
+            let mode = match self.mode {
+                ModeArg::Paper => "paper",
+                ModeArg::Improved => "improved",
+            };
+            Ok((Some(mode.to_string()), Some(self.budget_label()?)))
+        } else {
+            Ok((None, None))
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub game: GameArgs,
+    #[command(flatten)]
+    pub agent: AgentArgs,
+    /// Number of games.
+    #[arg(long, default_value_t = 20)]
+    pub games: u64,
+    /// Run seed; game k uses a seed derived from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the JSON summary to this file (atomically).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Worker threads for games (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+fn progress(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} games, {elapsed} (eta {eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Runs `games` games of one agent configuration; the building block of eval and demo.
+pub fn evaluate(game: &GameArgs, agent: &AgentArgs, games: u64, seed: u64, quiet: bool) -> Result<Summary> {
+    if games == 0 {
+        bail!("--games must be at least 1");
+    }
+    let rules = game.rules()?;
+    let factory = agent.factory()?;
+    let name = factory().name();
+    let bar = if quiet { ProgressBar::hidden() } else { progress(games, &name) };
+    let results = play_games(&*factory, &rules, game.limits(), seed, games, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    let (mode, budget) = agent.labels()?;
+    Ok(summarise(name, mode, budget, &results))
+}
+
+fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => bail!("--threads must be at least 1"),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+pub fn eval(a: EvalArgs) -> Result<()> {
+    let summary = with_threads(a.threads, || evaluate(&a.game, &a.agent, a.games, a.seed, a.json))??;
+    let json = serde_json::to_string_pretty(&summary)?;
+    if let Some(out) = &a.out {
+        atomic_write(out, json.as_bytes())?;
+    }
+    if a.json {
+        println!("{json}");
+    } else {
+        print_table(&[summary]);
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct DemoArgs {
+    /// Games per row.
+    #[arg(long, default_value_t = 5)]
+    pub games: u64,
+    /// Score cap per game, to keep the demo short.
+    #[arg(long, default_value_t = 200)]
+    pub max_score: u32,
+    /// ε in milliseconds.
+    #[arg(long, default_value_t = 1.5)]
+    pub budget_ms: f64,
+}
+
+pub fn demo(a: DemoArgs) -> Result<()> {
+    let game = GameArgs {
+        preset: "dqn".into(),
+        physics: None,
+        max_score: Some(a.max_score),
+        max_frames: None,
+    };
+    println!(
+        "pbbot demo: {} seeded games per row on the dqn rules, score cap {}, ε = {} ms per decision",
+        a.games, a.max_score, a.budget_ms
+    );
+    let mut rows = Vec::new();
+    for (agent, mode) in [
+        ("random:0.1", ModeArg::Improved),
+        ("pb-uniform", ModeArg::Paper),
+        ("pb-uniform", ModeArg::Improved),
+    ] {
+        let args = AgentArgs::parse_agent(agent, mode, a.budget_ms);
+        rows.push(evaluate(&game, &args, a.games, 0, false)?);
+    }
+    print_table(&rows);
+    Ok(())
+}
+
+impl AgentArgs {
+    /// Flags for `agent` with every other option at its default.
+    pub fn parse_agent(agent: &str, mode: ModeArg, budget_ms: f64) -> AgentArgs {
+        AgentArgs {
+            agent: agent.to_string(),
+            mode,
+            budget_ms: Some(budget_ms),
+            budget_samples: None,
+            horizon: None,
+            horizon_step: None,
+            horizon_cap: None,
+            alpha0: 1.0,
+            alpha_update: None,
+            decision: None,
+            fallback: None,
+            paired: None,
+            round: None,
+            parallel_samples: false,
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct PlayArgs {
+    #[command(flatten)]
+    pub game: GameArgs,
+    #[command(flatten)]
+    pub agent: AgentArgs,
+    /// The game's seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write every decision as a JSON line to this file (planner agents).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+    /// Print the fitted physics model at the end (planner agents).
+    #[arg(long)]
+    pub show_model: bool,
+}
+
+pub fn play(a: PlayArgs) -> Result<()> {
+    let rules = a.game.rules()?;
+    let trace: Arc<Mutex<Vec<u8>>> = Arc::default();
+    let model_text: Arc<Mutex<String>> = Arc::default();
+    let mut agent: Box<dyn Agent> = if a.agent.is_planner() && a.agent.agent == "pb-uniform" {
+        let sink_trace = trace.clone();
+        let sink_model = model_text.clone();
+        let want_trace = a.trace.is_some();
+        let mut frame = 0u64;
+        let pb = PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: a.agent.alpha0 }),
+            a.agent.options()?,
+            a.agent.budget()?,
+        )
+        .with_sink(Box::new(move |d, observer| {
+            if want_trace {
+                let line = serde_json::json!({
+                    "frame": frame,
+                    "decision": d,
+                    "velocity": observer.velocity(),
+                    "defaults_in_use": observer.model().defaults_in_use,
+                });
+                let mut t = sink_trace.lock().expect("trace lock");
+                serde_json::to_writer(&mut *t, &line).expect("JSON to memory");
+                t.push(b'\n');
+            }
+            frame += 1;
+            *sink_model.lock().expect("model lock") = observer.model().to_string();
+        }));
+        Box::new(pb)
+    } else {
+        a.agent.factory()?()
+    };
+    let mut flaps = 0u64;
+    let result = play_game(agent.as_mut(), &rules, a.game.limits(), a.seed, |_, action, _| {
+        flaps += action.index() as u64;
+    });
+    if let Some(path) = &a.trace {
+        atomic_write(path, &trace.lock().expect("trace lock"))?;
+    }
+    let s = result.stats;
+    println!(
+        "{}: score {} in {} frames ({} flaps), {}",
+        agent.name(),
+        result.score,
+        result.frames,
+        flaps,
+        if result.crashed { "crashed" } else { "stopped by a limit" }
+    );
+    if s.decisions > 0 {
+        println!(
+            "decisions {}: {:.3} ms each, {:.1} samples, {:.1}% survived",
+            s.decisions,
+            s.mean_decision_ms(),
+            s.mean_samples(),
+            100.0 * s.survivor_rate()
+        );
+    }
+    if a.show_model {
+        println!("fitted model:\n{}", model_text.lock().expect("model lock"));
+    }
+    std::io::stdout().flush()?;
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct FitArgs {
+    #[command(flatten)]
+    pub game: GameArgs,
+    /// Frames to watch.
+    #[arg(long, default_value_t = 300)]
+    pub frames: u64,
+    /// The game's seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+pub fn fit(a: FitArgs) -> Result<()> {
+    let rules = a.game.rules()?;
+    let mut agent = PbAgent::new(
+        "pb-uniform",
+        Box::new(UniformPrior { alpha0: 1.0 }),
+        Options::improved(),
+        Budget::Samples(256),
+    );
+    let limits = Limits { max_frames: Some(a.frames), ..a.game.limits() };
+    let r = play_game(&mut agent, &rules, limits, a.seed, |_, _, _| {});
+    println!("watched {} frames of pb-uniform play (score {}); fitted model:", r.frames, r.score);
+    println!("{}", agent.observer().model());
+    println!(
+        "true rules (never read by the bot): gravity {}, flap sets {}, max fall {}, pipe speed {}, gap {}, flap noise sd {}, gravity noise sd {}",
+        rules.gravity,
+        rules.flap_velocity,
+        rules.max_fall_velocity,
+        rules.pipe_speed,
+        rules.pipe_gap,
+        rules.flap_noise_std,
+        rules.gravity_noise_std
+    );
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct RulesArgs {
+    /// Preset to print.
+    #[arg(long, default_value = "dqn")]
+    pub preset: String,
+}
+
+pub fn rules(a: RulesArgs) -> Result<()> {
+    print!("{}", Preset::from_name(&a.preset)?.rules().to_toml());
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Repetitions per measurement (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Scale of each measurement (1 ≈ 0.2 s per repetition).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f64,
+}

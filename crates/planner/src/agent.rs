@@ -1,0 +1,137 @@
+//! PB agents: the observer, the fitted model and Algorithm 1 wired into a
+//! [`flappy::agents::Agent`].
+
+use crate::flappy_sim::FlappySim;
+use crate::{Budget, Decision, Options, decide};
+use flappy::agents::{Agent, AgentStats};
+use flappy::render::FrameStack;
+use flappy::{Action, Observation, splitmix64};
+use physics::Observer;
+use std::time::Instant;
+
+/// Where α comes from before sampling.
+pub trait Prior: Send {
+    /// A short name for tables (`uniform`, `cnn`).
+    fn name(&self) -> String;
+    /// Whether the prior looks at the stacked frames φ(s).
+    fn needs_frames(&self) -> bool;
+    /// Writes α (positive, one per action) for the current state into `alpha`.
+    fn alpha(&mut self, obs: &Observation, frames: Option<&FrameStack>, alpha: &mut [f64]);
+}
+
+/// α₀ for every action: PB-Uniform (α = all ones is the paper's choice).
+#[derive(Clone, Copy, Debug)]
+pub struct UniformPrior {
+    /// α₀.
+    pub alpha0: f64,
+}
+
+impl Prior for UniformPrior {
+    fn name(&self) -> String {
+        "uniform".into()
+    }
+    fn needs_frames(&self) -> bool {
+        false
+    }
+    fn alpha(&mut self, _obs: &Observation, _frames: Option<&FrameStack>, alpha: &mut [f64]) {
+        alpha.fill(self.alpha0);
+    }
+}
+
+/// Receives every decision (traces, viewers).
+pub type DecisionSink = Box<dyn FnMut(&Decision, &Observer) + Send>;
+
+/// A probabilistic-programming bot.
+pub struct PbAgent {
+    name: String,
+    prior: Box<dyn Prior>,
+    options: Options,
+    budget: Budget,
+    observer: Observer,
+    seed: u64,
+    frame: u64,
+    last_action: Option<usize>,
+    stats: AgentStats,
+    sink: Option<DecisionSink>,
+}
+
+impl PbAgent {
+    /// A bot named `name` (e.g. `pb-uniform`) with the given prior, planner options and
+    /// budget.
+    pub fn new(name: &str, prior: Box<dyn Prior>, options: Options, budget: Budget) -> PbAgent {
+        PbAgent {
+            name: name.to_string(),
+            prior,
+            options,
+            budget,
+            observer: Observer::new(),
+            seed: 0,
+            frame: 0,
+            last_action: None,
+            stats: AgentStats::default(),
+            sink: None,
+        }
+    }
+
+    /// Calls `sink` after every decision.
+    pub fn with_sink(mut self, sink: DecisionSink) -> PbAgent {
+        self.sink = Some(sink);
+        self
+    }
+
+    /// The observer (and so the fitted model).
+    pub fn observer(&self) -> &Observer {
+        &self.observer
+    }
+}
+
+impl Agent for PbAgent {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn needs_frames(&self) -> bool {
+        self.prior.needs_frames()
+    }
+
+    fn reset(&mut self, seed: u64, first: &Observation) {
+        self.seed = seed;
+        self.frame = 0;
+        self.last_action = None;
+        self.stats = AgentStats::default();
+        self.observer.new_game(first);
+    }
+
+    fn act(&mut self, obs: &Observation, frames: Option<&FrameStack>) -> Action {
+        if let Some(a) = self.last_action {
+            self.observer.observe(a, obs);
+        }
+        let prior_start = Instant::now();
+        let mut alpha = [0.0; 2];
+        self.prior.alpha(obs, frames, &mut alpha);
+        let prior_ns = prior_start.elapsed().as_nanos() as u64;
+        let sim = FlappySim::new(
+            self.observer.model(),
+            obs,
+            self.observer.velocity(),
+            self.options.horizon_cap,
+        );
+        let seed = splitmix64(self.seed ^ splitmix64(self.frame));
+        let decision = decide(&sim, &alpha, self.budget, &self.options, seed);
+        self.stats.decisions += 1;
+        self.stats.decision_ns += decision.elapsed_ns;
+        self.stats.prior_ns += prior_ns;
+        self.stats.samples += decision.samples;
+        self.stats.survivors += decision.survivors;
+        if let Some(sink) = self.sink.as_mut() {
+            sink(&decision, &self.observer);
+        }
+        self.frame += 1;
+        self.last_action = Some(decision.action);
+        Action::from_index(decision.action)
+    }
+
+    fn stats(&self) -> AgentStats {
+        self.stats
+    }
+}
