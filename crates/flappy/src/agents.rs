@@ -143,7 +143,7 @@ impl Agent for FlapEvery {
         self.t = 0;
     }
     fn act(&mut self, _obs: &Observation, _frames: Option<&FrameStack>) -> Action {
-        let a = if self.t % self.n == 0 {
+        let a = if self.t.is_multiple_of(self.n) {
             Action::Flap
         } else {
             Action::Idle

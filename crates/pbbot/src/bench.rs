@@ -3,12 +3,12 @@
 
 use crate::cli::BenchArgs;
 use crate::output::median;
-use anyhow::{bail, Result};
-use flappy::render::{render80, FRAME_LEN};
+use anyhow::{Result, bail};
+use flappy::render::{FRAME_LEN, render80};
 use flappy::{Action, Env, Limits, Preset};
 use physics::Observer;
 use planner::flappy_sim::FlappySim;
-use planner::{decide, Budget, Options};
+use planner::{Budget, Options, decide};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::hint::black_box;
@@ -40,7 +40,11 @@ fn rate(repeats: usize, mut f: impl FnMut() -> u64) -> f64 {
 fn hover(obs: &flappy::Observation) -> Action {
     let next = obs.pipes().iter().find(|p| p.x + p.width > obs.bird.x);
     let target = next.map_or(250.0, |p| p.gap_bottom - obs.bird.h - 14.0);
-    if obs.bird.y > target { Action::Flap } else { Action::Idle }
+    if obs.bird.y > target {
+        Action::Flap
+    } else {
+        Action::Idle
+    }
 }
 
 fn env_steps(n: u64) -> u64 {
@@ -88,7 +92,10 @@ fn planning_world(cap: usize) -> FlappySim {
 }
 
 fn rollout_steps(sim: &FlappySim, samples: u64, seed: u64) -> u64 {
-    let opts = Options { parallel: false, ..Options::improved() };
+    let opts = Options {
+        parallel: false,
+        ..Options::improved()
+    };
     decide(sim, &[1.0, 1.0], Budget::Samples(samples), &opts, seed).plan_steps
 }
 
@@ -119,9 +126,18 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!("env steps/s (1 core, no rendering)   {:>14.0}", report.env_steps_per_s);
-        println!("80x80 frames/s (1 core)              {:>14.0}", report.render80_frames_per_s);
-        println!("rollout plan-steps/s (1 core)        {:>14.0}", report.rollout_steps_per_s);
+        println!(
+            "env steps/s (1 core, no rendering)   {:>14.0}",
+            report.env_steps_per_s
+        );
+        println!(
+            "80x80 frames/s (1 core)              {:>14.0}",
+            report.render80_frames_per_s
+        );
+        println!(
+            "rollout plan-steps/s (1 core)        {:>14.0}",
+            report.rollout_steps_per_s
+        );
         println!(
             "rollout plan-steps/s ({} cores)       {:>14.0}",
             report.cores, report.rollout_steps_per_s_all_cores
@@ -129,4 +145,3 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     Ok(())
 }
-

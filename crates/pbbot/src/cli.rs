@@ -1,7 +1,7 @@
 //! Flags and the subcommands that use them.
 
-use crate::output::{atomic_write, print_table, summarise, Summary};
-use anyhow::{bail, Context, Result};
+use crate::output::{Summary, atomic_write, print_table, summarise};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use flappy::agents::{Agent, FlapEvery, Idle, RandomAgent};
 use flappy::arena::{play_game, play_games};
@@ -64,7 +64,10 @@ impl GameArgs {
     }
 
     pub fn limits(&self) -> Limits {
-        Limits { max_score: self.max_score, max_frames: self.max_frames }
+        Limits {
+            max_score: self.max_score,
+            max_frames: self.max_frames,
+        }
     }
 }
 
@@ -226,11 +229,10 @@ impl AgentArgs {
     pub fn factory(&self) -> Result<Box<dyn Fn() -> Box<dyn Agent> + Sync>> {
         let name = self.agent.clone();
         if let Some(rest) = name.strip_prefix("flap-every-") {
-            let n: u64 = rest
-                .parse()
-                .ok()
-                .filter(|n| *n >= 1)
-                .with_context(|| format!("bad agent `{name}`: expected flap-every-N with N ≥ 1"))?;
+            let n: u64 =
+                rest.parse().ok().filter(|n| *n >= 1).with_context(|| {
+                    format!("bad agent `{name}`: expected flap-every-N with N ≥ 1")
+                })?;
             return Ok(Box::new(move || Box::new(FlapEvery::new(n))));
         }
         if name == "random" || name.starts_with("random:") {
@@ -239,7 +241,9 @@ impl AgentArgs {
                     .parse::<f64>()
                     .ok()
                     .filter(|p| (0.0..=1.0).contains(p))
-                    .with_context(|| format!("bad agent `{name}`: expected random:P with 0 ≤ P ≤ 1"))?,
+                    .with_context(|| {
+                        format!("bad agent `{name}`: expected random:P with 0 ≤ P ≤ 1")
+                    })?,
                 None => 0.1,
             };
             return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
@@ -260,7 +264,9 @@ impl AgentArgs {
                     ))
                 }))
             }
-            "pb-cnn" => bail!("agent `pb-cnn` needs a trained prior, which this build does not have yet"),
+            "pb-cnn" => {
+                bail!("agent `pb-cnn` needs a trained prior, which this build does not have yet")
+            }
             other => bail!(
                 "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform)"
             ),
@@ -306,24 +312,38 @@ pub struct EvalArgs {
 fn progress(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     bar.set_style(
-        ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} games, {elapsed} (eta {eta})")
-            .expect("valid template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{msg:>12} [{bar:30}] {pos}/{len} games, {elapsed} (eta {eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     bar.set_message(what.to_string());
     bar
 }
 
 /// Runs `games` games of one agent configuration; the building block of eval and demo.
-pub fn evaluate(game: &GameArgs, agent: &AgentArgs, games: u64, seed: u64, quiet: bool) -> Result<Summary> {
+pub fn evaluate(
+    game: &GameArgs,
+    agent: &AgentArgs,
+    games: u64,
+    seed: u64,
+    quiet: bool,
+) -> Result<Summary> {
     if games == 0 {
         bail!("--games must be at least 1");
     }
     let rules = game.rules()?;
     let factory = agent.factory()?;
     let name = factory().name();
-    let bar = if quiet { ProgressBar::hidden() } else { progress(games, &name) };
-    let results = play_games(&*factory, &rules, game.limits(), seed, games, &|_| bar.inc(1));
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        progress(games, &name)
+    };
+    let results = play_games(&*factory, &rules, game.limits(), seed, games, &|_| {
+        bar.inc(1)
+    });
     bar.finish_and_clear();
     let (mode, budget) = agent.labels()?;
     Ok(summarise(name, mode, budget, &results))
@@ -341,7 +361,9 @@ fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -
 }
 
 pub fn eval(a: EvalArgs) -> Result<()> {
-    let summary = with_threads(a.threads, || evaluate(&a.game, &a.agent, a.games, a.seed, a.json))??;
+    let summary = with_threads(a.threads, || {
+        evaluate(&a.game, &a.agent, a.games, a.seed, a.json)
+    })??;
     let json = serde_json::to_string_pretty(&summary)?;
     if let Some(out) = &a.out {
         atomic_write(out, json.as_bytes())?;
@@ -441,7 +463,9 @@ pub fn play(a: PlayArgs) -> Result<()> {
         let mut frame = 0u64;
         let pb = PbAgent::new(
             "pb-uniform",
-            Box::new(UniformPrior { alpha0: a.agent.alpha0 }),
+            Box::new(UniformPrior {
+                alpha0: a.agent.alpha0,
+            }),
             a.agent.options()?,
             a.agent.budget()?,
         )
@@ -465,9 +489,15 @@ pub fn play(a: PlayArgs) -> Result<()> {
         a.agent.factory()?()
     };
     let mut flaps = 0u64;
-    let result = play_game(agent.as_mut(), &rules, a.game.limits(), a.seed, |_, action, _| {
-        flaps += action.index() as u64;
-    });
+    let result = play_game(
+        agent.as_mut(),
+        &rules,
+        a.game.limits(),
+        a.seed,
+        |_, action, _| {
+            flaps += action.index() as u64;
+        },
+    );
     if let Some(path) = &a.trace {
         atomic_write(path, &trace.lock().expect("trace lock"))?;
     }
@@ -478,7 +508,11 @@ pub fn play(a: PlayArgs) -> Result<()> {
         result.score,
         result.frames,
         flaps,
-        if result.crashed { "crashed" } else { "stopped by a limit" }
+        if result.crashed {
+            "crashed"
+        } else {
+            "stopped by a limit"
+        }
     );
     if s.decisions > 0 {
         println!(
@@ -516,9 +550,15 @@ pub fn fit(a: FitArgs) -> Result<()> {
         Options::improved(),
         Budget::Samples(256),
     );
-    let limits = Limits { max_frames: Some(a.frames), ..a.game.limits() };
+    let limits = Limits {
+        max_frames: Some(a.frames),
+        ..a.game.limits()
+    };
     let r = play_game(&mut agent, &rules, limits, a.seed, |_, _, _| {});
-    println!("watched {} frames of pb-uniform play (score {}); fitted model:", r.frames, r.score);
+    println!(
+        "watched {} frames of pb-uniform play (score {}); fitted model:",
+        r.frames, r.score
+    );
     println!("{}", agent.observer().model());
     println!(
         "true rules (never read by the bot): gravity {}, flap sets {}, max fall {}, pipe speed {}, gap {}, flap noise sd {}, gravity noise sd {}",

@@ -1,8 +1,8 @@
 //! Result summaries and safe file writes.
 
 use anyhow::{Context, Result};
-use flappy::arena::GameResult;
 use flappy::agents::AgentStats;
+use flappy::arena::GameResult;
 use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
@@ -10,14 +10,21 @@ use std::path::Path;
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename,
 /// so a crash never leaves a half-written file and an existing one stays intact until then.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let name = path
         .file_name()
         .with_context(|| format!("{} is not a file path", path.display()))?;
-    let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
-    let mut f = std::fs::File::create(&tmp)
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let mut f =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
     f.write_all(bytes)
         .and_then(|_| f.sync_all())
         .with_context(|| format!("cannot write {}", tmp.display()))?;
@@ -70,9 +77,9 @@ pub struct Summary {
 /// Two-sided 95% Student-t quantile for `df` degrees of freedom.
 pub fn t95(df: usize) -> f64 {
     const TABLE: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-        2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
     ];
     match df {
         0 => f64::NAN,
@@ -104,7 +111,11 @@ pub fn median(xs: &[f64]) -> f64 {
     let mut v = xs.to_vec();
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
 }
 
 /// Summarises a set of games.
@@ -126,7 +137,11 @@ pub fn summarise(
         budget,
         games: results
             .iter()
-            .map(|r| GameRow { seed: r.seed, score: r.score, frames: r.frames })
+            .map(|r| GameRow {
+                seed: r.seed,
+                score: r.score,
+                frames: r.frames,
+            })
             .collect(),
         mean_score: mean,
         ci95: ci,
@@ -143,7 +158,16 @@ pub fn summarise(
 pub fn print_table(rows: &[Summary]) {
     println!(
         "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7} {:>6} {:>10} {:>10} {:>9}",
-        "agent", "mode", "budget", "games", "mean ± 95% CI", "median", "max", "ms/dec", "samples", "survive"
+        "agent",
+        "mode",
+        "budget",
+        "games",
+        "mean ± 95% CI",
+        "median",
+        "max",
+        "ms/dec",
+        "samples",
+        "survive"
     );
     for s in rows {
         println!(

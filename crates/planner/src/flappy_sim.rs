@@ -57,7 +57,12 @@ pub struct FlappySim {
 impl FlappySim {
     /// The world seen in `obs`, with the bird moving at `velocity`, as the fitted `model`
     /// predicts it for the next `horizon_cap` frames.
-    pub fn new(model: &FittedModel, obs: &Observation, velocity: f64, horizon_cap: usize) -> FlappySim {
+    pub fn new(
+        model: &FittedModel,
+        obs: &Observation,
+        velocity: f64,
+        horizon_cap: usize,
+    ) -> FlappySim {
         let n = horizon_cap + 1;
         let (bird_w, bird_h) = (obs.bird.w, obs.bird.h);
         let bird_x = obs.bird.x;
@@ -78,10 +83,10 @@ impl FlappySim {
             bird_x < x + width && bird_x + bird_w > x
         };
         for p in obs.pipes() {
-            for t in 1..n {
+            for (t, band) in bands.iter_mut().enumerate().skip(1) {
                 if overlaps(p.x, t) {
-                    bands[t].lo = bands[t].lo.max(p.gap_top);
-                    bands[t].hi = bands[t].hi.min(p.gap_bottom - bird_h);
+                    band.lo = band.lo.max(p.gap_top);
+                    band.hi = band.hi.min(p.gap_bottom - bird_h);
                 }
             }
         }
@@ -95,9 +100,9 @@ impl FlappySim {
         for j in 0..MAX_UNSEEN {
             let x0 = last_x + (j + 1) as f64 * spacing;
             let mut used = false;
-            for t in 1..n {
+            for (t, band) in bands.iter_mut().enumerate().skip(1) {
                 if overlaps(x0, t) {
-                    bands[t].unseen = j as i64;
+                    band.unseen = j as i64;
                     used = true;
                 }
             }

@@ -350,9 +350,12 @@ pub fn decide<S: Simulator>(
         }
     } else {
         match opts.decision {
-            DecisionRule::Count => {
-                argmax(&survivors_by_first.iter().map(|&s| s as f64).collect::<Vec<_>>())
-            }
+            DecisionRule::Count => argmax(
+                &survivors_by_first
+                    .iter()
+                    .map(|&s| s as f64)
+                    .collect::<Vec<_>>(),
+            ),
             DecisionRule::Rate => argmax(
                 &survivors_by_first
                     .iter()

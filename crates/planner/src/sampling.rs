@@ -14,7 +14,9 @@ pub const MAX_ACTIONS: usize = 8;
 /// An RNG for sample `index` of a decision seeded with `seed`: each sample's randomness
 /// depends only on these two numbers, never on which thread drew it.
 pub fn sample_rng(seed: u64, index: u64) -> FastRng {
-    FastRng::seed_from_u64(flappy::splitmix64(seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15)))
+    FastRng::seed_from_u64(flappy::splitmix64(
+        seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+    ))
 }
 
 /// A uniform draw in [0, 1) from the top 53 bits.

@@ -1,0 +1,175 @@
+//! The binary: JSON output, bad input → one-line error and a non-zero exit.
+
+use std::process::Command;
+
+fn pbbot(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_pbbot"))
+        .args(args)
+        .output()
+        .expect("runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn fails_with(args: &[&str], want: &str) {
+    let (code, _, err) = pbbot(args);
+    assert_ne!(code, 0, "{args:?} must fail");
+    assert!(
+        err.contains(want),
+        "{args:?}: stderr {err:?} lacks {want:?}"
+    );
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    assert_eq!(
+        err.trim().lines().count(),
+        1,
+        "{args:?}: error must be one line: {err:?}"
+    );
+}
+
+#[test]
+fn eval_json_has_the_documented_fields() {
+    let (code, out, err) = pbbot(&[
+        "eval",
+        "--agent",
+        "pb-uniform",
+        "--budget-samples",
+        "32",
+        "--games",
+        "3",
+        "--seed",
+        "4",
+        "--max-score",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in [
+        "agent",
+        "games",
+        "mean_score",
+        "median_score",
+        "max_score",
+        "mean_decision_ms",
+        "mean_samples_per_decision",
+        "mean_survivor_rate",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    let games = v["games"].as_array().unwrap();
+    assert_eq!(games.len(), 3);
+    for g in games {
+        assert!(g["frames"].as_u64().unwrap() > 0);
+        assert!(g["score"].as_u64().unwrap() <= 3);
+    }
+    // improved mode with a paired sample budget: 2 plans per sampled θ
+    assert_eq!(v["mean_samples_per_decision"].as_f64().unwrap(), 64.0);
+    // Same seed, same games.
+    let (_, again, _) = pbbot(&[
+        "eval",
+        "--agent",
+        "pb-uniform",
+        "--budget-samples",
+        "32",
+        "--games",
+        "3",
+        "--seed",
+        "4",
+        "--max-score",
+        "3",
+        "--json",
+        "--threads",
+        "1",
+    ]);
+    let w: serde_json::Value = serde_json::from_str(&again).unwrap();
+    assert_eq!(v["games"], w["games"]);
+}
+
+#[test]
+fn idle_agent_table() {
+    let (code, out, _) = pbbot(&["eval", "--agent", "idle", "--games", "2"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("idle") && out.contains("mean ± 95% CI"),
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_flags_and_files_are_one_line_errors() {
+    fails_with(&["eval", "--agent", "nope"], "unknown agent `nope`");
+    fails_with(&["eval", "--agent", "flap-every-0"], "flap-every-N");
+    fails_with(&["eval", "--agent", "random:2"], "random:P");
+    fails_with(&["eval", "--budget-ms=-1"], "--budget-ms");
+    fails_with(&["eval", "--budget-ms=nan"], "--budget-ms");
+    fails_with(&["eval", "--budget-samples", "0"], "--budget-samples");
+    fails_with(&["eval", "--games", "0"], "--games");
+    fails_with(&["eval", "--preset", "mario"], "unknown preset `mario`");
+    fails_with(
+        &["eval", "--physics", "/no/such/file.toml"],
+        "cannot read physics file",
+    );
+    let dir = std::env::temp_dir().join(format!("pbbot-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "pipe_gap = 10\n").unwrap();
+    fails_with(&["eval", "--physics", bad.to_str().unwrap()], "`pipe_gap`");
+    std::fs::write(&bad, "gravty = 2\n").unwrap();
+    fails_with(
+        &["eval", "--physics", bad.to_str().unwrap()],
+        "unknown field `gravty`",
+    );
+    std::fs::write(&bad, "[[[").unwrap();
+    fails_with(
+        &["eval", "--physics", bad.to_str().unwrap()],
+        "invalid physics file",
+    );
+}
+
+#[test]
+fn rules_output_is_a_valid_physics_file() {
+    let (code, out, _) = pbbot(&["rules", "--preset", "flappy-classic"]);
+    assert_eq!(code, 0);
+    let dir = std::env::temp_dir().join(format!("pbbot-rules-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("classic.toml");
+    std::fs::write(&file, out).unwrap();
+    let (code, _, err) = pbbot(&[
+        "eval",
+        "--agent",
+        "idle",
+        "--games",
+        "1",
+        "--physics",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn eval_out_is_written_and_fit_prints_the_model() {
+    let dir = std::env::temp_dir().join(format!("pbbot-out-{}", std::process::id()));
+    let file = dir.join("sub").join("summary.json");
+    let (code, _, err) = pbbot(&[
+        "eval",
+        "--agent",
+        "idle",
+        "--games",
+        "2",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(v["agent"], "idle");
+    let (code, out, _) = pbbot(&["fit", "--frames", "200"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("gravity") && out.contains("fit converged"),
+        "{out}"
+    );
+}

@@ -1,0 +1,434 @@
+//! Algorithm 1's invariants on toy worlds, the samplers' moments, determinism, and a tight gap.
+
+use flappy::agents::{Agent, Idle, RandomAgent};
+use flappy::arena::{play_game, play_games};
+use flappy::{Limits, Pipe, Preset, Rules, Scenario};
+use planner::agent::{PbAgent, UniformPrior};
+use planner::sampling::{
+    FastRng, MAX_ACTIONS, categorical, cumulative, dirichlet, gaussian, sample_rng,
+};
+use planner::{
+    AlphaUpdate, Budget, Decision, DecisionRule, Fallback, Options, Simulator, argmax, decide,
+};
+
+/// A toy world: `dies_if_first` kills plans starting with that action at step 1; `all_die`
+/// kills every plan at step 1.
+struct Toy {
+    k: usize,
+    dies_if_first: Option<usize>,
+    all_die: bool,
+}
+
+impl Simulator for Toy {
+    type State = ();
+    fn num_actions(&self) -> usize {
+        self.k
+    }
+    fn start(&self, _rng: &mut FastRng) {}
+    fn step(&self, _s: &mut (), t: usize, action: usize, _rng: &mut FastRng) -> bool {
+        self.all_die || (t == 1 && Some(action) == self.dies_if_first)
+    }
+}
+
+fn mean_var(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    (
+        m,
+        xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0),
+    )
+}
+
+#[test]
+fn dirichlet_matches_its_moments() {
+    let alpha = [2.0, 5.0, 0.5];
+    let a0: f64 = alpha.iter().sum();
+    let mut rng = sample_rng(1, 0);
+    let mut draws = vec![vec![]; 3];
+    let mut theta = [0.0; 3];
+    for _ in 0..100_000 {
+        dirichlet(&mut rng, &alpha, &mut theta);
+        assert!((theta.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        for i in 0..3 {
+            draws[i].push(theta[i]);
+        }
+    }
+    for i in 0..3 {
+        let (m, v) = mean_var(&draws[i]);
+        let want_m = alpha[i] / a0;
+        let want_v = alpha[i] * (a0 - alpha[i]) / (a0 * a0 * (a0 + 1.0));
+        assert!((m - want_m).abs() < 0.005, "mean θ{i}: {m} vs {want_m}");
+        assert!(
+            (v - want_v).abs() / want_v < 0.05,
+            "var θ{i}: {v} vs {want_v}"
+        );
+    }
+}
+
+#[test]
+fn categorical_matches_theta() {
+    let theta = [0.1, 0.6, 0.3];
+    let mut thr = [0u64; MAX_ACTIONS];
+    cumulative(&theta, &mut thr);
+    let mut rng = sample_rng(2, 0);
+    let mut counts = [0usize; 3];
+    let n = 200_000;
+    for _ in 0..n {
+        counts[categorical(&mut rng, &thr, 3)] += 1;
+    }
+    for i in 0..3 {
+        let f = counts[i] as f64 / n as f64;
+        assert!((f - theta[i]).abs() < 0.005, "action {i}: {f}");
+    }
+    // Degenerate θ never draws an impossible action.
+    cumulative(&[0.0, 1.0], &mut thr);
+    assert!((0..1000).all(|_| categorical(&mut rng, &thr, 2) == 1));
+    cumulative(&[1.0, 0.0], &mut thr);
+    assert!((0..1000).all(|_| categorical(&mut rng, &thr, 2) == 0));
+}
+
+#[test]
+fn gaussian_matches_its_moments_and_zero_sd_is_exact() {
+    let mut rng = sample_rng(3, 0);
+    let xs: Vec<f64> = (0..100_000)
+        .map(|_| gaussian(&mut rng, -9.0, 0.5))
+        .collect();
+    let (m, v) = mean_var(&xs);
+    assert!((m + 9.0).abs() < 0.01, "mean {m}");
+    assert!((v.sqrt() - 0.5).abs() < 0.01, "sd {}", v.sqrt());
+    assert_eq!(gaussian(&mut rng, 1.25, 0.0), 1.25);
+}
+
+fn paper(c: usize, delta: usize, cap: usize) -> Options {
+    Options {
+        initial_horizon: c,
+        horizon_step: delta,
+        horizon_cap: cap,
+        ..Options::paper()
+    }
+}
+
+#[test]
+fn raw_alpha_update_adds_each_survivors_counts_and_horizon_grows_by_delta() {
+    let toy = Toy {
+        k: 2,
+        dies_if_first: None,
+        all_die: false,
+    };
+    let (c, delta, cap, n) = (5, 2, 30, 40u64);
+    let d = decide(
+        &toy,
+        &[1.0, 1.0],
+        Budget::Samples(n),
+        &paper(c, delta, cap),
+        9,
+    );
+    assert_eq!((d.samples, d.survivors), (n, n));
+    // Survivor i ran with horizon min(c + iδ, cap) and added exactly that many counts.
+    let added: usize = (0..n as usize).map(|i| (c + i * delta).min(cap)).sum();
+    let total: f64 = d.alpha.iter().sum();
+    assert_eq!(total, 2.0 + added as f64);
+    assert_eq!(d.horizon, (c + n as usize * delta).min(cap));
+    assert!(
+        d.alpha.iter().all(|a| a.fract() == 0.0),
+        "raw counts are integers"
+    );
+}
+
+#[test]
+fn normalized_update_adds_one_per_survivor_and_frozen_adds_nothing() {
+    let toy = Toy {
+        k: 3,
+        dies_if_first: None,
+        all_die: false,
+    };
+    let mut opts = Options {
+        alpha_update: AlphaUpdate::Normalized,
+        ..paper(4, 1, 50)
+    };
+    let d = decide(&toy, &[1.0, 2.0, 3.0], Budget::Samples(25), &opts, 1);
+    assert!((d.alpha.iter().sum::<f64>() - (6.0 + 25.0)).abs() < 1e-9);
+    opts.alpha_update = AlphaUpdate::Frozen;
+    let d = decide(&toy, &[1.0, 2.0, 3.0], Budget::Samples(25), &opts, 1);
+    assert_eq!(d.alpha, vec![1.0, 2.0, 3.0]);
+}
+
+#[test]
+fn nothing_survives_nothing_changes() {
+    let toy = Toy {
+        k: 2,
+        dies_if_first: None,
+        all_die: true,
+    };
+    let d = decide(&toy, &[1.0, 1.0], Budget::Samples(50), &paper(7, 3, 40), 2);
+    assert_eq!(
+        (d.survivors, d.horizon, d.alpha.clone()),
+        (0, 7, vec![1.0, 1.0])
+    );
+    assert!(d.fell_back);
+    assert_eq!(d.action, 0, "paper fallback: do nothing");
+}
+
+#[test]
+fn argmax_picks_the_first_action_of_survivors() {
+    for (dies, want) in [(0, 1), (1, 0)] {
+        let toy = Toy {
+            k: 2,
+            dies_if_first: Some(dies),
+            all_die: false,
+        };
+        for opts in [Options::paper(), Options::improved()] {
+            let d = decide(&toy, &[1.0, 1.0], Budget::Samples(200), &opts, 4);
+            assert_eq!(d.action, want, "{opts:?}");
+            assert_eq!(d.survivors_by_first[dies], 0);
+            assert_eq!(d.survivors, d.survivors_by_first[want]);
+        }
+    }
+    assert_eq!(argmax(&[3.0, 3.0]), 0, "ties go to action 0");
+    assert_eq!(argmax(&[1.0, 4.0, 2.0]), 1);
+}
+
+#[test]
+fn rate_rule_corrects_a_biased_prior_where_count_does_not() {
+    // Action 1 survives half the time, action 0 a quarter of the time, but the prior
+    // proposes action 0 nine times as often as action 1.
+    struct Biased;
+    impl Simulator for Biased {
+        type State = ();
+        fn num_actions(&self) -> usize {
+            2
+        }
+        fn start(&self, _rng: &mut FastRng) {}
+        fn step(&self, _s: &mut (), t: usize, a: usize, rng: &mut FastRng) -> bool {
+            let u = planner::sampling::uniform(rng);
+            t == 1 && if a == 0 { u < 0.75 } else { u < 0.5 }
+        }
+    }
+    let base = Options {
+        alpha_update: AlphaUpdate::Frozen,
+        initial_horizon: 1,
+        ..Options::paper()
+    };
+    let count = decide(&Biased, &[90.0, 10.0], Budget::Samples(4000), &base, 5);
+    let rate = decide(
+        &Biased,
+        &[90.0, 10.0],
+        Budget::Samples(4000),
+        &Options {
+            decision: DecisionRule::Rate,
+            ..base
+        },
+        5,
+    );
+    assert_eq!(count.action, 0, "raw counts follow the prior");
+    assert_eq!(rate.action, 1, "survival rates follow the physics");
+}
+
+#[test]
+fn longest_fallback_uses_the_plan_that_lived_longest() {
+    // Everything dies, but plans starting with action 1 live three steps instead of one.
+    struct Late;
+    impl Simulator for Late {
+        type State = usize;
+        fn num_actions(&self) -> usize {
+            2
+        }
+        fn start(&self, _rng: &mut FastRng) -> usize {
+            9
+        }
+        fn step(&self, first: &mut usize, t: usize, a: usize, _rng: &mut FastRng) -> bool {
+            if t == 1 {
+                *first = a;
+            }
+            t >= if *first == 1 { 4 } else { 2 }
+        }
+    }
+    let opts = Options {
+        fallback: Fallback::Longest,
+        ..Options::paper()
+    };
+    let d = decide(&Late, &[1.0, 1.0], Budget::Samples(64), &opts, 3);
+    assert!(d.fell_back);
+    assert_eq!(d.action, 1);
+    let d = decide(
+        &Late,
+        &[1.0, 1.0],
+        Budget::Samples(64),
+        &Options::paper(),
+        3,
+    );
+    assert_eq!(d.action, 0);
+}
+
+#[test]
+fn paired_samples_try_every_first_action_equally() {
+    let toy = Toy {
+        k: 2,
+        dies_if_first: None,
+        all_die: false,
+    };
+    let d = decide(
+        &toy,
+        &[5.0, 1.0],
+        Budget::Samples(100),
+        &Options::improved(),
+        6,
+    );
+    assert_eq!(d.trials_by_first, vec![100, 100]);
+    assert_eq!(d.samples, 200);
+}
+
+fn strip_time(mut d: Decision) -> Decision {
+    d.elapsed_ns = 0;
+    d
+}
+
+#[test]
+fn sample_budget_is_deterministic_on_any_thread_count() {
+    let rules = Preset::Dqn.rules();
+    let mut env = flappy::Env::new(rules.clone(), Limits::default());
+    let (mut obs, _) = env.reset(3);
+    let mut observer = physics::Observer::new();
+    observer.new_game(&obs);
+    for t in 0..20 {
+        let a = if t % 6 == 0 {
+            flappy::Action::Flap
+        } else {
+            flappy::Action::Idle
+        };
+        obs = env.step(a).obs;
+        observer.observe(a.index(), &obs);
+    }
+    let sim = planner::flappy_sim::FlappySim::new(observer.model(), &obs, observer.velocity(), 90);
+    let opts = Options {
+        parallel: true,
+        round: 16,
+        ..Options::improved()
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| strip_time(decide(&sim, &[1.0, 1.0], Budget::Samples(500), &opts, 77)))
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(4));
+    let serial = Options {
+        parallel: false,
+        ..opts
+    };
+    assert_eq!(
+        one,
+        strip_time(decide(&sim, &[1.0, 1.0], Budget::Samples(500), &serial, 77))
+    );
+    assert!(one.survivors > 0);
+
+    // Whole games, with games spread over threads.
+    let make = || {
+        Box::new(PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: 1.0 }),
+            Options::improved(),
+            Budget::Samples(64),
+        )) as Box<dyn Agent>
+    };
+    let limits = Limits {
+        max_score: Some(5),
+        max_frames: None,
+    };
+    let games = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| play_games(&make, &rules, limits, 11, 4, &|_| {}))
+    };
+    let g1 = games(1);
+    let pairs: Vec<_> = g1.iter().map(|g| (g.seed, g.score, g.frames)).collect();
+    let g2: Vec<_> = games(2)
+        .iter()
+        .map(|g| (g.seed, g.score, g.frames))
+        .collect();
+    assert_eq!(pairs, g2);
+}
+
+#[test]
+fn improved_planner_threads_a_tight_gap_that_idle_and_random_cannot() {
+    // One flap lifts the bird 45 px and it falls back over 19 frames, so holding altitude
+    // through a pipe needs 24 + 45 = 69 px: a 72 px gap leaves 3 px of slack, and it lies
+    // above the bird's path, so the bird must climb first.
+    let rules = Rules {
+        pipe_gap: 72.0,
+        ..Preset::Dqn.rules()
+    };
+    rules.validate().unwrap();
+    let scenario = Scenario {
+        bird_y: 300.0,
+        bird_velocity: 0.0,
+        pipes: vec![Pipe {
+            x: 200.0,
+            gap_top: 210.0,
+        }],
+    };
+    let limits = Limits {
+        max_score: Some(1),
+        max_frames: Some(200),
+    };
+    let play = |agent: &mut dyn Agent, seed: u64| {
+        let mut env = flappy::Env::new(rules.clone(), limits);
+        let (mut obs, _) = env.reset_to(&scenario, seed);
+        agent.reset(seed, &obs);
+        loop {
+            let s = env.step(agent.act(&obs, None));
+            if s.terminated {
+                return false;
+            }
+            if s.truncated {
+                return s.info.score == 1;
+            }
+            obs = s.obs;
+        }
+    };
+    let mut wins = 0;
+    for seed in 0..5 {
+        let mut pb = PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: 1.0 }),
+            Options::improved(),
+            Budget::Samples(512),
+        );
+        wins += usize::from(play(&mut pb, seed));
+    }
+    assert_eq!(wins, 5, "the planner must pass the tight gap every time");
+    assert!(!play(&mut Idle, 0));
+    let mut random_wins = 0;
+    for seed in 0..20 {
+        for p in [0.05, 0.1, 0.2] {
+            random_wins += usize::from(play(&mut RandomAgent::new(p), seed));
+        }
+    }
+    assert!(
+        random_wins <= 3,
+        "random agents passed {random_wins} of 60 times"
+    );
+    // And the ordinary game is beaten for many pipes.
+    let mut pb = PbAgent::new(
+        "pb-uniform",
+        Box::new(UniformPrior { alpha0: 1.0 }),
+        Options::improved(),
+        Budget::Samples(256),
+    );
+    let r = play_game(
+        &mut pb,
+        &Preset::Dqn.rules(),
+        Limits {
+            max_score: Some(30),
+            max_frames: None,
+        },
+        1,
+        |_, _, _| {},
+    );
+    assert_eq!(r.score, 30);
+}
