@@ -9,7 +9,7 @@ bin=target/release/pbbot
 out=results/planner
 mkdir -p "$out"
 games=20
-rows=("${@:-samples eps eps-long ablation}")
+rows=("${@:-eps eps-long samples ablation}")
 run() { # name, then eval flags
   local name=$1; shift
   if [ ! -s "$out/$name.json" ]; then
@@ -39,9 +39,13 @@ for row in ${rows[*]}; do
       run abl-paper+longest --mode paper --fallback longest $a
       run abl-paper+rate --mode paper --decision rate $a
       run abl-paper+paired --mode paper --paired true $a
-      run abl-improved-paired --mode improved --paired false $a
-      run abl-improved-longest --mode improved --fallback idle $a
-      run abl-improved-normalized --mode improved --alpha-update raw $a
+      run abl-improved-no-paired --mode improved --paired false $a
+      run abl-improved-idle-fallback --mode improved --fallback idle $a
+      run abl-improved-raw-alpha --mode improved --alpha-update raw $a
+      run abl-improved-count --mode improved --decision count $a
+      run abl-improved-no-warm --mode improved --warm-start false $a
+      run abl-improved-c20 --mode improved --horizon 20 $a
+      run abl-improved-c20-no-warm --mode improved --horizon 20 --warm-start false $a
       run abl-improved --mode improved $a ;;
   esac
 done

@@ -96,7 +96,7 @@ fn rollout_steps(sim: &FlappySim, samples: u64, seed: u64) -> u64 {
         parallel: false,
         ..Options::improved()
     };
-    decide(sim, &[1.0, 1.0], Budget::Samples(samples), &opts, seed).plan_steps
+    decide(sim, &[1.0, 1.0], Budget::Samples(samples), &opts, seed, &[]).plan_steps
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {

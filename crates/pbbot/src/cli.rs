@@ -92,7 +92,7 @@ pub struct AgentArgs {
     /// N: plans sampled per decision (deterministic for a seed on any machine).
     #[arg(long)]
     pub budget_samples: Option<u64>,
-    /// c: initial simulation horizon in frames [mode default: 20].
+    /// c: initial simulation horizon in frames [paper: 20, improved: 60].
     #[arg(long)]
     pub horizon: Option<usize>,
     /// δ: horizon growth per surviving plan [mode default: 1].
@@ -116,6 +116,9 @@ pub struct AgentArgs {
     /// Override: common random numbers across first actions (true/false).
     #[arg(long)]
     pub paired: Option<bool>,
+    /// Override: warm start from the previous decision's best plan (true/false).
+    #[arg(long)]
+    pub warm_start: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -135,6 +138,7 @@ pub enum AlphaUpdateArg {
 pub enum DecisionArg {
     Count,
     Rate,
+    Longest,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -204,6 +208,7 @@ impl AgentArgs {
             o.decision = match d {
                 DecisionArg::Count => DecisionRule::Count,
                 DecisionArg::Rate => DecisionRule::Rate,
+                DecisionArg::Longest => DecisionRule::Longest,
             };
         }
         if let Some(f) = self.fallback {
@@ -214,6 +219,9 @@ impl AgentArgs {
         }
         if let Some(p) = self.paired {
             o.paired_first_action = p;
+        }
+        if let Some(w) = self.warm_start {
+            o.warm_start = w;
         }
         if let Some(r) = self.round {
             if r == 0 {
@@ -429,6 +437,7 @@ impl AgentArgs {
             decision: None,
             fallback: None,
             paired: None,
+            warm_start: None,
             round: None,
             parallel_samples: false,
         }

@@ -51,6 +51,8 @@ pub struct PbAgent {
     seed: u64,
     frame: u64,
     last_action: Option<usize>,
+    /// The previous decision's best plan (its first action is the one taken).
+    plan: Vec<u8>,
     stats: AgentStats,
     sink: Option<DecisionSink>,
 }
@@ -68,6 +70,7 @@ impl PbAgent {
             seed: 0,
             frame: 0,
             last_action: None,
+            plan: Vec::new(),
             stats: AgentStats::default(),
             sink: None,
         }
@@ -98,6 +101,7 @@ impl Agent for PbAgent {
         self.seed = seed;
         self.frame = 0;
         self.last_action = None;
+        self.plan.clear();
         self.stats = AgentStats::default();
         self.observer.new_game(first);
     }
@@ -117,7 +121,8 @@ impl Agent for PbAgent {
             self.options.horizon_cap,
         );
         let seed = splitmix64(self.seed ^ splitmix64(self.frame));
-        let decision = decide(&sim, &alpha, self.budget, &self.options, seed);
+        let warm = self.plan.get(1..).unwrap_or(&[]);
+        let decision = decide(&sim, &alpha, self.budget, &self.options, seed, warm);
         self.stats.decisions += 1;
         self.stats.decision_ns += decision.elapsed_ns;
         self.stats.prior_ns += prior_ns;
@@ -128,6 +133,11 @@ impl Agent for PbAgent {
         }
         self.frame += 1;
         self.last_action = Some(decision.action);
+        // Keep the best plan only if it starts with what we do now.
+        self.plan.clear();
+        if decision.plan.first() == Some(&(decision.action as u8)) {
+            self.plan.extend_from_slice(&decision.plan);
+        }
         Action::from_index(decision.action)
     }
 

@@ -73,6 +73,10 @@ pub enum DecisionRule {
     /// argmax of survivors / trials per first action: unbiased by how often the prior
     /// proposes each action.
     Rate,
+    /// argmax of the longest survival per first action (ties: the survival rate): "how long
+    /// can I last if I do this and then play well", which still ranks actions when few or no
+    /// plans reach the horizon.
+    Longest,
 }
 
 /// What to do when no plan survived.
@@ -81,7 +85,7 @@ pub enum DecisionRule {
 pub enum Fallback {
     /// Action 0 ("do nothing").
     Idle,
-    /// The first action of the plan that survived longest.
+    /// The first action of the plan that survived longest (ties: the longer mean survival).
     Longest,
 }
 
@@ -109,6 +113,9 @@ pub struct Options {
     pub round: usize,
     /// Run each round's samples on rayon's pool.
     pub parallel: bool,
+    /// Warm start: simulate the previous decision's longest-lived plan (shifted by one frame)
+    /// before sampling, so a good plan once found is not lost to sampling noise.
+    pub warm_start: bool,
 }
 
 impl Options {
@@ -124,17 +131,23 @@ impl Options {
             paired_first_action: false,
             round: 1,
             parallel: false,
+            warm_start: false,
         }
     }
 
-    /// The default: normalised α updates, rate decisions, longest-survival fallback and
-    /// common random numbers across first actions.
+    /// The default: normalised α updates, rate decisions, longest-survival fallback, common
+    /// random numbers across first actions, a warm start from the previous best plan, and an
+    /// initial horizon of 60 frames.
     pub fn improved() -> Options {
         Options {
             alpha_update: AlphaUpdate::Normalized,
             decision: DecisionRule::Rate,
             fallback: Fallback::Longest,
             paired_first_action: true,
+            warm_start: true,
+            // Pipes are 86 px of overlap deep (22 frames): shorter horizons commit the bird to
+            // approaches it cannot finish (measured in the README's ablation).
+            initial_horizon: 60,
             ..Options::paper()
         }
     }
@@ -169,6 +182,8 @@ pub enum Budget {
 pub struct Decision {
     /// The chosen action.
     pub action: usize,
+    /// The actions of the plan that lived longest (warm start, viewer overlay).
+    pub plan: Vec<u8>,
     /// Plans drawn (a paired sample counts once per first action simulated).
     pub samples: u64,
     /// Plans that survived their horizon.
@@ -191,44 +206,85 @@ pub struct Decision {
     pub elapsed_ns: u64,
 }
 
-/// The outcome of simulating one plan.
+/// Where a rollout's first actions come from.
 #[derive(Clone, Copy, Debug, Default)]
+enum Prefix {
+    /// All actions ~ Categorical(θ).
+    #[default]
+    None,
+    /// The first action is forced (paired samples).
+    First(u8),
+    /// The previous decision's best plan, shifted by one frame.
+    Warm,
+}
+
+/// Enough to re-run a rollout exactly (to recover the actions of the best plan without
+/// storing every plan's actions).
+#[derive(Clone, Debug)]
+struct Replay {
+    rng: FastRng,
+    cdf: [u64; MAX_ACTIONS],
+    h: usize,
+    prefix: Prefix,
+}
+
+/// The outcome of simulating one plan.
+#[derive(Clone, Debug)]
 struct Rollout {
     first: usize,
     survived: bool,
     /// Steps survived before the collision (h if survived).
     steps: usize,
     counts: [u32; MAX_ACTIONS],
+    replay: Replay,
 }
 
-/// Simulates one plan of horizon `h` with actions ~ Categorical(θ); `first` forces the first
-/// action. Actions are drawn lazily: after a collision the rest of the plan cannot matter.
-fn rollout<S: Simulator>(
+/// Simulates one plan of horizon `h`: actions from `prefix` first, then ~ Categorical(θ).
+/// An action is drawn at every step even when the prefix overrides it, so paired rollouts
+/// consume identical random streams. With `RECORD`, the actions are pushed to `record`.
+fn rollout<S: Simulator, const RECORD: bool>(
     sim: &S,
-    rng: &mut FastRng,
+    mut rng: FastRng,
     cdf: &[u64; MAX_ACTIONS],
     h: usize,
-    first: Option<usize>,
+    prefix: Prefix,
+    warm: &[u8],
+    record: &mut Vec<u8>,
 ) -> Rollout {
+    let replay = Replay {
+        rng: rng.clone(),
+        cdf: *cdf,
+        h,
+        prefix,
+    };
     let k = sim.num_actions();
-    let mut state = sim.start(rng);
-    let mut out = Rollout::default();
+    let mut state = sim.start(&mut rng);
+    let mut out = Rollout {
+        first: 0,
+        survived: false,
+        steps: h,
+        counts: [0; MAX_ACTIONS],
+        replay,
+    };
     for t in 1..=h {
-        let drawn = categorical(rng, cdf, k);
-        let a = match (t, first) {
-            (1, Some(f)) => f,
+        let drawn = categorical(&mut rng, cdf, k);
+        let a = match prefix {
+            Prefix::First(f) if t == 1 => usize::from(f),
+            Prefix::Warm if t <= warm.len() => usize::from(warm[t - 1]).min(k - 1),
             _ => drawn,
         };
         if t == 1 {
             out.first = a;
         }
+        if RECORD {
+            record.push(a as u8);
+        }
         out.counts[a] += 1;
-        if sim.step(&mut state, t, a, rng) {
+        if sim.step(&mut state, t, a, &mut rng) {
             out.steps = t - 1;
             return out;
         }
     }
-    out.steps = h;
     out.survived = true;
     out
 }
@@ -241,35 +297,53 @@ fn sample<S: Simulator>(
     h: usize,
     seed: u64,
     index: u64,
-    out: &mut [Rollout; MAX_ACTIONS],
-) -> usize {
+    out: &mut Vec<Rollout>,
+) {
     let mut rng = sample_rng(seed, index);
     let k = alpha.len();
     let mut theta = [0.0; MAX_ACTIONS];
     dirichlet(&mut rng, alpha, &mut theta[..k]);
     let mut cdf = [0u64; MAX_ACTIONS];
     cumulative(&theta[..k], &mut cdf);
+    let mut unused = Vec::new();
     if opts.paired_first_action {
-        for (first, slot) in out.iter_mut().enumerate().take(k) {
-            // Identical streams: every first action meets the same imagined future.
-            let mut r = rng.clone();
-            *slot = rollout(sim, &mut r, &cdf, h, Some(first));
+        // Identical streams: every first action meets the same imagined future.
+        for first in 0..k {
+            let prefix = Prefix::First(first as u8);
+            out.push(rollout::<S, false>(
+                sim,
+                rng.clone(),
+                &cdf,
+                h,
+                prefix,
+                &[],
+                &mut unused,
+            ));
         }
-        k
     } else {
-        out[0] = rollout(sim, &mut rng, &cdf, h, None);
-        1
+        out.push(rollout::<S, false>(
+            sim,
+            rng,
+            &cdf,
+            h,
+            Prefix::None,
+            &[],
+            &mut unused,
+        ));
     }
 }
 
 /// Runs Algorithm 1 once and returns the decision. `alpha_prior` has one positive entry per
-/// action (all ones for PB-Uniform); `seed` makes a sample budget reproducible.
+/// action (all ones for PB-Uniform); `seed` makes a sample budget reproducible; `warm` is the
+/// previous decision's best plan shifted by one frame (empty: no warm start), simulated once
+/// before sampling when [`Options::warm_start`] is on.
 pub fn decide<S: Simulator>(
     sim: &S,
     alpha_prior: &[f64],
     budget: Budget,
     opts: &Options,
     seed: u64,
+    warm: &[u8],
 ) -> Decision {
     let start = Instant::now();
     let k = sim.num_actions();
@@ -278,20 +352,82 @@ pub fn decide<S: Simulator>(
         "the planner supports 1..={MAX_ACTIONS} actions"
     );
     assert_eq!(alpha_prior.len(), k, "one α per action");
+    assert!(
+        alpha_prior.iter().all(|a| a.is_finite() && *a > 0.0),
+        "α must be positive and finite"
+    );
+    let cap = opts.horizon_cap.max(1);
     let mut alpha = alpha_prior.to_vec();
-    let mut h = opts.initial_horizon.clamp(1, opts.horizon_cap.max(1));
+    let mut h = opts.initial_horizon.clamp(1, cap);
     let mut survivors_by_first = vec![0u64; k];
     let mut trials_by_first = vec![0u64; k];
     let mut longest = vec![0usize; k];
+    let mut steps_by_first = vec![0u64; k];
     let (mut samples, mut survivors, mut plan_steps) = (0u64, 0u64, 0u64);
+    let mut best: Option<(usize, Replay)> = None;
     let round = opts.round.max(1) as u64;
     let deadline = match budget {
         Budget::Millis(ms) => Some(start + Duration::from_secs_f64(ms.max(0.0) / 1e3)),
         Budget::Samples(_) => None,
     };
+    let mut results: Vec<Rollout> = Vec::new();
+    if opts.warm_start && !warm.is_empty() {
+        // The old plan, extended to the current horizon with actions from α's mean.
+        let mut cdf = [0u64; MAX_ACTIONS];
+        cumulative(&alpha, &mut cdf);
+        let horizon = h.max(warm.len().min(cap));
+        let rng = sample_rng(seed, u64::MAX);
+        let mut unused = Vec::new();
+        results.push(rollout::<S, false>(
+            sim,
+            rng,
+            &cdf,
+            horizon,
+            Prefix::Warm,
+            warm,
+            &mut unused,
+        ));
+    }
     let mut index = 0u64;
-    let mut results: Vec<([Rollout; MAX_ACTIONS], usize)> = Vec::with_capacity(round as usize);
+    let mut group_survived = false;
     loop {
+        for r in results.drain(..) {
+            samples += 1;
+            plan_steps += r.steps as u64 + u64::from(!r.survived);
+            trials_by_first[r.first] += 1;
+            longest[r.first] = longest[r.first].max(r.steps);
+            steps_by_first[r.first] += r.steps as u64;
+            if best.as_ref().is_none_or(|(steps, _)| r.steps > *steps) {
+                best = Some((r.steps, r.replay.clone()));
+            }
+            if r.survived {
+                survivors += 1;
+                survivors_by_first[r.first] += 1;
+                if !matches!(r.replay.prefix, Prefix::Warm) {
+                    let total: u32 = r.counts[..k].iter().sum();
+                    for (a, c) in alpha.iter_mut().zip(&r.counts[..k]) {
+                        *a += match opts.alpha_update {
+                            AlphaUpdate::Raw => f64::from(*c),
+                            AlphaUpdate::Normalized => f64::from(*c) / f64::from(total.max(1)),
+                            AlphaUpdate::Frozen => 0.0,
+                        };
+                    }
+                }
+                group_survived = true;
+            }
+            // h grows once per sampled θ with a survivor; paired rollouts share a θ and come
+            // in groups of k, closed by the one whose forced first action is k − 1.
+            let closes_group = match r.replay.prefix {
+                Prefix::First(f) => usize::from(f) + 1 == k,
+                _ => true,
+            };
+            if closes_group {
+                if group_survived {
+                    h = (h + opts.horizon_step).min(cap);
+                }
+                group_survived = false;
+            }
+        }
         let this_round = match budget {
             Budget::Samples(n) => round.min(n.saturating_sub(index)),
             Budget::Millis(_) => {
@@ -305,48 +441,44 @@ pub fn decide<S: Simulator>(
         if this_round == 0 {
             break;
         }
-        let run = |i: u64| {
-            let mut out = [Rollout::default(); MAX_ACTIONS];
-            let n = sample(sim, opts, &alpha, h, seed, i, &mut out);
-            (out, n)
-        };
-        results.clear();
         if opts.parallel && this_round > 1 {
-            results.par_extend((index..index + this_round).into_par_iter().map(run));
+            let per_sample: Vec<Vec<Rollout>> = (index..index + this_round)
+                .into_par_iter()
+                .map(|i| {
+                    let mut out = Vec::with_capacity(k);
+                    sample(sim, opts, &alpha, h, seed, i, &mut out);
+                    out
+                })
+                .collect();
+            results.extend(per_sample.into_iter().flatten());
         } else {
-            results.extend((index..index + this_round).map(run));
+            for i in index..index + this_round {
+                sample(sim, opts, &alpha, h, seed, i, &mut results);
+            }
         }
         index += this_round;
-        for (outs, n) in &results {
-            for r in &outs[..*n] {
-                samples += 1;
-                plan_steps += r.steps as u64 + u64::from(!r.survived);
-                trials_by_first[r.first] += 1;
-                longest[r.first] = longest[r.first].max(r.steps);
-                if r.survived {
-                    survivors += 1;
-                    survivors_by_first[r.first] += 1;
-                    let total: u32 = r.counts[..k].iter().sum();
-                    for (a, c) in alpha.iter_mut().zip(&r.counts[..k]) {
-                        *a += match opts.alpha_update {
-                            AlphaUpdate::Raw => f64::from(*c),
-                            AlphaUpdate::Normalized => f64::from(*c) / f64::from(total.max(1)),
-                            AlphaUpdate::Frozen => 0.0,
-                        };
-                    }
-                }
-            }
-            // The horizon grows once per sampled θ that produced a survivor.
-            if outs[..*n].iter().any(|r| r.survived) {
-                h = (h + opts.horizon_step).min(opts.horizon_cap.max(1));
-            }
-        }
     }
     let fell_back = survivors == 0;
+    let rates: Vec<f64> = survivors_by_first
+        .iter()
+        .zip(&trials_by_first)
+        .map(|(&s, &t)| if t == 0 { 0.0 } else { s as f64 / t as f64 })
+        .collect();
     let action = if fell_back {
         match opts.fallback {
             Fallback::Idle => 0,
-            Fallback::Longest => argmax(&longest.iter().map(|&s| s as f64).collect::<Vec<_>>()),
+            // Longest survival first; equal longest (common with paired futures) are split by
+            // the mean survival time, scaled below one step so it never overrides a longer max.
+            Fallback::Longest => argmax(
+                &longest
+                    .iter()
+                    .zip(&steps_by_first)
+                    .zip(&trials_by_first)
+                    .map(|((&l, &total), &n)| {
+                        l as f64 + total as f64 / (n.max(1) as f64 * (cap + 1) as f64)
+                    })
+                    .collect::<Vec<_>>(),
+            ),
         }
     } else {
         match opts.decision {
@@ -356,17 +488,33 @@ pub fn decide<S: Simulator>(
                     .map(|&s| s as f64)
                     .collect::<Vec<_>>(),
             ),
-            DecisionRule::Rate => argmax(
-                &survivors_by_first
+            DecisionRule::Rate => argmax(&rates),
+            DecisionRule::Longest => argmax(
+                &longest
                     .iter()
-                    .zip(&trials_by_first)
-                    .map(|(&s, &t)| if t == 0 { 0.0 } else { s as f64 / t as f64 })
+                    .zip(&rates)
+                    // rate < 1 breaks ties between equal lengths without overriding them
+                    .map(|(&l, &r)| l as f64 + r * 0.5)
                     .collect::<Vec<_>>(),
             ),
         }
     };
+    let plan = best.map_or_else(Vec::new, |(_, replay)| {
+        let mut actions = Vec::with_capacity(replay.h);
+        rollout::<S, true>(
+            sim,
+            replay.rng,
+            &replay.cdf,
+            replay.h,
+            replay.prefix,
+            warm,
+            &mut actions,
+        );
+        actions
+    });
     Decision {
         action,
+        plan,
         samples,
         survivors,
         horizon: h,

@@ -122,6 +122,7 @@ fn raw_alpha_update_adds_each_survivors_counts_and_horizon_grows_by_delta() {
         Budget::Samples(n),
         &paper(c, delta, cap),
         9,
+        &[],
     );
     assert_eq!((d.samples, d.survivors), (n, n));
     // Survivor i ran with horizon min(c + iδ, cap) and added exactly that many counts.
@@ -146,10 +147,10 @@ fn normalized_update_adds_one_per_survivor_and_frozen_adds_nothing() {
         alpha_update: AlphaUpdate::Normalized,
         ..paper(4, 1, 50)
     };
-    let d = decide(&toy, &[1.0, 2.0, 3.0], Budget::Samples(25), &opts, 1);
+    let d = decide(&toy, &[1.0, 2.0, 3.0], Budget::Samples(25), &opts, 1, &[]);
     assert!((d.alpha.iter().sum::<f64>() - (6.0 + 25.0)).abs() < 1e-9);
     opts.alpha_update = AlphaUpdate::Frozen;
-    let d = decide(&toy, &[1.0, 2.0, 3.0], Budget::Samples(25), &opts, 1);
+    let d = decide(&toy, &[1.0, 2.0, 3.0], Budget::Samples(25), &opts, 1, &[]);
     assert_eq!(d.alpha, vec![1.0, 2.0, 3.0]);
 }
 
@@ -160,7 +161,14 @@ fn nothing_survives_nothing_changes() {
         dies_if_first: None,
         all_die: true,
     };
-    let d = decide(&toy, &[1.0, 1.0], Budget::Samples(50), &paper(7, 3, 40), 2);
+    let d = decide(
+        &toy,
+        &[1.0, 1.0],
+        Budget::Samples(50),
+        &paper(7, 3, 40),
+        2,
+        &[],
+    );
     assert_eq!(
         (d.survivors, d.horizon, d.alpha.clone()),
         (0, 7, vec![1.0, 1.0])
@@ -178,7 +186,7 @@ fn argmax_picks_the_first_action_of_survivors() {
             all_die: false,
         };
         for opts in [Options::paper(), Options::improved()] {
-            let d = decide(&toy, &[1.0, 1.0], Budget::Samples(200), &opts, 4);
+            let d = decide(&toy, &[1.0, 1.0], Budget::Samples(200), &opts, 4, &[]);
             assert_eq!(d.action, want, "{opts:?}");
             assert_eq!(d.survivors_by_first[dies], 0);
             assert_eq!(d.survivors, d.survivors_by_first[want]);
@@ -209,7 +217,7 @@ fn rate_rule_corrects_a_biased_prior_where_count_does_not() {
         initial_horizon: 1,
         ..Options::paper()
     };
-    let count = decide(&Biased, &[90.0, 10.0], Budget::Samples(4000), &base, 5);
+    let count = decide(&Biased, &[90.0, 10.0], Budget::Samples(4000), &base, 5, &[]);
     let rate = decide(
         &Biased,
         &[90.0, 10.0],
@@ -219,6 +227,7 @@ fn rate_rule_corrects_a_biased_prior_where_count_does_not() {
             ..base
         },
         5,
+        &[],
     );
     assert_eq!(count.action, 0, "raw counts follow the prior");
     assert_eq!(rate.action, 1, "survival rates follow the physics");
@@ -247,7 +256,7 @@ fn longest_fallback_uses_the_plan_that_lived_longest() {
         fallback: Fallback::Longest,
         ..Options::paper()
     };
-    let d = decide(&Late, &[1.0, 1.0], Budget::Samples(64), &opts, 3);
+    let d = decide(&Late, &[1.0, 1.0], Budget::Samples(64), &opts, 3, &[]);
     assert!(d.fell_back);
     assert_eq!(d.action, 1);
     let d = decide(
@@ -256,8 +265,66 @@ fn longest_fallback_uses_the_plan_that_lived_longest() {
         Budget::Samples(64),
         &Options::paper(),
         3,
+        &[],
     );
     assert_eq!(d.action, 0);
+}
+
+#[test]
+fn warm_start_keeps_a_plan_that_sampling_would_not_find() {
+    // Only the exact plan 1, 0, 0, 1, 0, … survives: sampling almost never finds it.
+    struct Narrow;
+    impl Simulator for Narrow {
+        type State = ();
+        fn num_actions(&self) -> usize {
+            2
+        }
+        fn start(&self, _rng: &mut FastRng) {}
+        fn step(&self, _s: &mut (), t: usize, a: usize, _rng: &mut FastRng) -> bool {
+            a != usize::from(t % 3 == 1)
+        }
+    }
+    let plan: Vec<u8> = (1..=30).map(|t| u8::from(t % 3 == 1)).collect();
+    let opts = Options {
+        initial_horizon: 30,
+        ..Options::improved()
+    };
+    let cold = decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &opts, 8, &[]);
+    assert_eq!(cold.survivors, 0);
+    let warm = decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &opts, 8, &plan);
+    assert_eq!((warm.survivors, warm.action), (1, 1));
+    assert_eq!(
+        warm.plan, plan,
+        "the best plan is recovered exactly by replay"
+    );
+    let off = Options {
+        warm_start: false,
+        ..opts
+    };
+    assert_eq!(
+        decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &off, 8, &plan).survivors,
+        0
+    );
+}
+
+#[test]
+fn best_plan_replays_to_the_longest_rollout() {
+    let toy = Toy {
+        k: 2,
+        dies_if_first: Some(1),
+        all_die: false,
+    };
+    let d = decide(
+        &toy,
+        &[1.0, 1.0],
+        Budget::Samples(10),
+        &Options::paper(),
+        3,
+        &[],
+    );
+    // The longest survivor ran at the largest horizon reached before the last growth.
+    assert_eq!(d.plan.len(), d.horizon - 1);
+    assert_eq!(d.plan[0], 0);
 }
 
 #[test]
@@ -273,6 +340,7 @@ fn paired_samples_try_every_first_action_equally() {
         Budget::Samples(100),
         &Options::improved(),
         6,
+        &[],
     );
     assert_eq!(d.trials_by_first, vec![100, 100]);
     assert_eq!(d.samples, 200);
@@ -310,7 +378,16 @@ fn sample_budget_is_deterministic_on_any_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| strip_time(decide(&sim, &[1.0, 1.0], Budget::Samples(500), &opts, 77)))
+        pool.install(|| {
+            strip_time(decide(
+                &sim,
+                &[1.0, 1.0],
+                Budget::Samples(500),
+                &opts,
+                77,
+                &[],
+            ))
+        })
     };
     let one = run(1);
     assert_eq!(one, run(2));
@@ -321,7 +398,14 @@ fn sample_budget_is_deterministic_on_any_thread_count() {
     };
     assert_eq!(
         one,
-        strip_time(decide(&sim, &[1.0, 1.0], Budget::Samples(500), &serial, 77))
+        strip_time(decide(
+            &sim,
+            &[1.0, 1.0],
+            Budget::Samples(500),
+            &serial,
+            77,
+            &[]
+        ))
     );
     assert!(one.survivors > 0);
 
@@ -357,7 +441,7 @@ fn sample_budget_is_deterministic_on_any_thread_count() {
 #[test]
 fn improved_planner_threads_a_tight_gap_that_idle_and_random_cannot() {
     // One flap lifts the bird 45 px and it falls back over 19 frames, so holding altitude
-    // through a pipe needs 24 + 45 = 69 px: a 72 px gap leaves 3 px of slack, and it lies
+    // through a pipe needs 24 + 45 = 69 px: a 76 px gap leaves 7 px of slack, and it lies
     // above the bird's path, so the bird must climb first.
     let rules = Rules {
         pipe_gap: 72.0,
@@ -391,12 +475,18 @@ fn improved_planner_threads_a_tight_gap_that_idle_and_random_cannot() {
             obs = s.obs;
         }
     };
+    // The scene has one pipe; a 60-frame horizon would also imagine a second, equally tight
+    // one at the default spacing that the scene does not have, so plan 30 frames ahead here.
+    let opts = Options {
+        initial_horizon: 30,
+        ..Options::improved()
+    };
     let mut wins = 0;
     for seed in 0..5 {
         let mut pb = PbAgent::new(
             "pb-uniform",
             Box::new(UniformPrior { alpha0: 1.0 }),
-            Options::improved(),
+            opts,
             Budget::Samples(512),
         );
         wins += usize::from(play(&mut pb, seed));
