@@ -20,6 +20,10 @@ struct Report {
     render80_frames_per_s: f64,
     rollout_steps_per_s: f64,
     rollout_steps_per_s_all_cores: f64,
+    /// Median of single-stack CNN forward passes (batch 1), milliseconds.
+    prior_forward_ms: f64,
+    /// Training throughput of the CNN (batch 32, Adam), pairs per second.
+    prior_train_samples_per_s: f64,
     cores: usize,
     repeats: usize,
 }
@@ -115,11 +119,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .map(|i| rollout_steps(&sim, scaled(2e4) / 4, i))
             .sum()
     });
+    let (prior_forward_ms, prior_train_samples_per_s) = prior_speed(a.repeats, a.scale);
     let report = Report {
         env_steps_per_s,
         render80_frames_per_s,
         rollout_steps_per_s,
         rollout_steps_per_s_all_cores,
+        prior_forward_ms,
+        prior_train_samples_per_s,
         cores,
         repeats: a.repeats,
     };
@@ -142,6 +149,65 @@ pub fn run(a: BenchArgs) -> Result<()> {
             "rollout plan-steps/s ({} cores)       {:>14.0}",
             report.cores, report.rollout_steps_per_s_all_cores
         );
+        println!(
+            "CNN prior forward (batch 1), ms       {:>14.3}",
+            report.prior_forward_ms
+        );
+        println!(
+            "CNN prior training, pairs/s           {:>14.0}",
+            report.prior_train_samples_per_s
+        );
     }
     Ok(())
+}
+
+/// CNN forward latency (a fresh, untrained network: the weights do not change the cost) and
+/// training throughput on a small recording.
+fn prior_speed(repeats: usize, scale: f64) -> (f64, f64) {
+    use flappy::render::FrameStack;
+    let mut cnn = prior::CnnPrior::untrained();
+    let mut stack = FrameStack::default();
+    stack.reset(&[90u8; FRAME_LEN]);
+    cnn.alpha_of(&stack); // warm-up
+    let times: Vec<f64> = (0..(200.0 * scale).max(5.0) as usize * repeats.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            black_box(cnn.alpha_of(&stack));
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    let make =
+        || Box::new(flappy::agents::RandomAgent::new(0.15)) as Box<dyn flappy::agents::Agent>;
+    let limits = Limits {
+        max_score: None,
+        max_frames: Some(80),
+    };
+    let ds = prior::dataset::Dataset::collect(
+        &make,
+        &Preset::Dqn.rules(),
+        limits,
+        (640.0 * scale) as usize + 64,
+        1,
+        |_| {},
+    );
+    let config = prior::train::TrainConfig {
+        delta: 10,
+        epochs: 1,
+        heldout_fraction: 0.0,
+        ..Default::default()
+    };
+    struct Silent;
+    impl prior::train::Progress for Silent {
+        fn batch(&mut self, _: usize, _: usize, _: usize, _: f64) {}
+        fn epoch(&mut self, _: &prior::train::LossPoint) {}
+    }
+    let dir = std::env::temp_dir().join(format!("pbbot-bench-{}", std::process::id()));
+    let out = dir.join("bench.safetensors");
+    let pairs = ds.targets(config.delta).len() as u64;
+    let rate_train = rate(repeats.min(3), || {
+        prior::train::train(&ds, &config, &out, false, &mut Silent).expect("bench training runs");
+        pairs
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    (median(&times), rate_train)
 }

@@ -7,11 +7,14 @@ use flappy::agents::{Agent, FlapEvery, Idle, RandomAgent};
 use flappy::arena::{play_game, play_games};
 use flappy::{Limits, Preset, Rules};
 use indicatif::{ProgressBar, ProgressStyle};
-use planner::agent::{PbAgent, UniformPrior};
+use planner::agent::{PbAgent, Prior, UniformPrior};
 use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Mode, Options};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
+
+/// The shipped prior, relative to the repository root.
+pub const DEFAULT_PRIOR: &str = "models/prior-default.safetensors";
 
 /// Bots that think about physics: probabilistic-programming agents for Flappy Bird.
 #[derive(Parser)]
@@ -23,7 +26,7 @@ pub struct Cli {
 
 #[derive(Subcommand)]
 pub enum Command {
-    /// The demo: PB-Uniform in both planner modes at ε = 1.5 ms on a few seeds, as a table.
+    /// The demo: PB-CNN and PB-Uniform in both planner modes at ε = 1.5 ms, as a table.
     Demo(DemoArgs),
     /// Play one game and print what happened.
     Play(PlayArgs),
@@ -33,8 +36,14 @@ pub enum Command {
     Fit(FitArgs),
     /// Print a preset's rules as TOML (a starting point for `--physics FILE`).
     Rules(RulesArgs),
-    /// Measure env, renderer and rollout throughput.
+    /// Measure env, renderer, rollout and prior throughput.
     Bench(BenchArgs),
+    /// Record play for training the CNN prior.
+    Collect(crate::learn::CollectArgs),
+    /// Train the CNN prior on a recording (MSE on next-Δ action counts).
+    TrainPrior(crate::learn::TrainArgs),
+    /// Show the prior's α on a must-climb and a must-fall frame (the paper's Figure 2).
+    Prior(crate::learn::PriorArgs),
 }
 
 /// Which game: a preset and an optional TOML overlay.
@@ -80,9 +89,12 @@ pub enum ModeArg {
 /// Which agent and, for PB agents, how it plans.
 #[derive(Args, Clone)]
 pub struct AgentArgs {
-    /// idle | random[:P] | flap-every-N | pb-uniform
+    /// idle | random[:P] | flap-every-N | pb-uniform | pb-cnn
     #[arg(long, default_value = "pb-uniform")]
     pub agent: String,
+    /// The CNN prior of `pb-cnn` (safetensors checkpoint).
+    #[arg(long, value_name = "FILE", default_value = DEFAULT_PRIOR)]
+    pub prior: PathBuf,
     /// Planner mode: `paper` is Algorithm 1 as printed; `improved` adds our changes.
     #[arg(long, value_enum, default_value = "improved")]
     pub mode: ModeArg,
@@ -256,29 +268,38 @@ impl AgentArgs {
             };
             return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
         }
+        if let Some(make) = self.pb_maker()? {
+            return Ok(Box::new(move || Box::new(make()) as Box<dyn Agent>));
+        }
         match name.as_str() {
             "idle" => Ok(Box::new(|| Box::new(Idle))),
+            other => bail!(
+                "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform, pb-cnn)"
+            ),
+        }
+    }
+
+    /// A factory of PB agents for `pb-uniform` / `pb-cnn` (None for other agents). The CNN is
+    /// loaded once here, so a bad model file fails before any game starts.
+    pub fn pb_maker(&self) -> Result<Option<Box<dyn Fn() -> PbAgent + Sync>>> {
+        let prior: Box<dyn Fn() -> Box<dyn Prior> + Sync> = match self.agent.as_str() {
             "pb-uniform" => {
-                let (opts, budget, alpha0) = (self.options()?, self.budget()?, self.alpha0);
+                let alpha0 = self.alpha0;
                 if !(alpha0.is_finite() && alpha0 > 0.0) {
                     bail!("--alpha0 must be a positive number, got {alpha0}");
                 }
-                Ok(Box::new(move || {
-                    Box::new(PbAgent::new(
-                        "pb-uniform",
-                        Box::new(UniformPrior { alpha0 }),
-                        opts,
-                        budget,
-                    ))
-                }))
+                Box::new(move || Box::new(UniformPrior { alpha0 }))
             }
             "pb-cnn" => {
-                bail!("agent `pb-cnn` needs a trained prior, which this build does not have yet")
+                let cnn = prior::CnnPrior::load(&self.prior)?;
+                Box::new(move || Box::new(cnn.clone()))
             }
-            other => bail!(
-                "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform)"
-            ),
-        }
+            _ => return Ok(None),
+        };
+        let (opts, budget, name) = (self.options()?, self.budget()?, self.agent.clone());
+        Ok(Some(Box::new(move || {
+            PbAgent::new(&name, prior(), opts, budget)
+        })))
     }
 
     fn labels(&self) -> Result<(Option<String>, Option<String>)> {
@@ -412,7 +433,9 @@ pub fn demo(a: DemoArgs) -> Result<()> {
     for (agent, mode) in [
         ("random:0.1", ModeArg::Improved),
         ("pb-uniform", ModeArg::Paper),
+        ("pb-cnn", ModeArg::Paper),
         ("pb-uniform", ModeArg::Improved),
+        ("pb-cnn", ModeArg::Improved),
     ] {
         let args = AgentArgs::parse_agent(agent, mode, a.budget_ms);
         rows.push(evaluate(&game, &args, a.games, 0, false)?);
@@ -426,6 +449,7 @@ impl AgentArgs {
     pub fn parse_agent(agent: &str, mode: ModeArg, budget_ms: f64) -> AgentArgs {
         AgentArgs {
             agent: agent.to_string(),
+            prior: PathBuf::from(DEFAULT_PRIOR),
             mode,
             budget_ms: Some(budget_ms),
             budget_samples: None,
@@ -465,20 +489,12 @@ pub fn play(a: PlayArgs) -> Result<()> {
     let rules = a.game.rules()?;
     let trace: Arc<Mutex<Vec<u8>>> = Arc::default();
     let model_text: Arc<Mutex<String>> = Arc::default();
-    let mut agent: Box<dyn Agent> = if a.agent.is_planner() && a.agent.agent == "pb-uniform" {
+    let mut agent: Box<dyn Agent> = if let Some(make) = a.agent.pb_maker()? {
         let sink_trace = trace.clone();
         let sink_model = model_text.clone();
         let want_trace = a.trace.is_some();
         let mut frame = 0u64;
-        let pb = PbAgent::new(
-            "pb-uniform",
-            Box::new(UniformPrior {
-                alpha0: a.agent.alpha0,
-            }),
-            a.agent.options()?,
-            a.agent.budget()?,
-        )
-        .with_sink(Box::new(move |d, observer| {
+        Box::new(make().with_sink(Box::new(move |d, observer| {
             if want_trace {
                 let line = serde_json::json!({
                     "frame": frame,
@@ -492,8 +508,7 @@ pub fn play(a: PlayArgs) -> Result<()> {
             }
             frame += 1;
             *sink_model.lock().expect("model lock") = observer.model().to_string();
-        }));
-        Box::new(pb)
+        })))
     } else {
         a.agent.factory()?()
     };

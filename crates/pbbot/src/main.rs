@@ -2,6 +2,7 @@
 
 mod bench;
 mod cli;
+mod learn;
 mod output;
 
 use anyhow::Result;
@@ -24,5 +25,8 @@ fn run(args: cli::Cli) -> Result<()> {
         Command::Fit(a) => cli::fit(a),
         Command::Rules(a) => cli::rules(a),
         Command::Bench(a) => bench::run(a),
+        Command::Collect(a) => learn::collect(a),
+        Command::TrainPrior(a) => learn::train_prior(a),
+        Command::Prior(a) => learn::explain(a),
     }
 }

@@ -4,32 +4,11 @@ use anyhow::{Context, Result};
 use flappy::agents::AgentStats;
 use flappy::arena::GameResult;
 use serde::Serialize;
-use std::io::Write;
 use std::path::Path;
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename,
-/// so a crash never leaves a half-written file and an existing one stays intact until then.
+/// Writes `bytes` to `path` atomically ([`prior::atomic_write`]), with the path in the error.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file path", path.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let mut f =
-        std::fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
-    f.write_all(bytes)
-        .and_then(|_| f.sync_all())
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    prior::atomic_write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// One game in `eval --json`.
@@ -171,7 +150,7 @@ pub fn print_table(rows: &[Summary]) {
     );
     for s in rows {
         println!(
-            "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7.1} {:>6} {:>10.3} {:>10.1} {:>8.1}%",
+            "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7.1} {:>6} {:>10.3} {:>9.3} {:>10.1} {:>8.1}%",
             s.agent,
             s.mode.as_deref().unwrap_or("-"),
             s.budget.as_deref().unwrap_or("-"),
@@ -180,6 +159,7 @@ pub fn print_table(rows: &[Summary]) {
             s.median_score,
             s.max_score,
             s.mean_decision_ms,
+            s.mean_prior_ms,
             s.mean_samples_per_decision,
             100.0 * s.mean_survivor_rate
         );

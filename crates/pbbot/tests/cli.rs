@@ -65,8 +65,10 @@ fn eval_json_has_the_documented_fields() {
         assert!(g["frames"].as_u64().unwrap() > 0);
         assert!(g["score"].as_u64().unwrap() <= 3);
     }
-    // improved mode with a paired sample budget: 2 plans per sampled θ
-    assert_eq!(v["mean_samples_per_decision"].as_f64().unwrap(), 64.0);
+    // improved mode with a paired sample budget: 2 plans per sampled θ, plus the warm-start
+    // plan on decisions that have one
+    let per = v["mean_samples_per_decision"].as_f64().unwrap();
+    assert!((64.0..=65.0).contains(&per), "{per}");
     // Same seed, same games.
     let (_, again, _) = pbbot(&[
         "eval",
@@ -172,4 +174,118 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         out.contains("gravity") && out.contains("fit converged"),
         "{out}"
     );
+}
+
+fn shipped_prior() -> String {
+    format!(
+        "{}/../../models/prior-default.safetensors",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn pb_cnn_plays_with_the_shipped_prior_and_reports_prior_time() {
+    let prior = shipped_prior();
+    let (code, out, err) = pbbot(&[
+        "eval",
+        "--agent",
+        "pb-cnn",
+        "--prior",
+        &prior,
+        "--budget-samples",
+        "16",
+        "--games",
+        "2",
+        "--max-score",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["agent"], "pb-cnn");
+    assert!(v["mean_prior_ms"].as_f64().unwrap() > 0.0);
+    let (code, out, _) = pbbot(&["prior", "--prior", &prior]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("must climb") && out.contains("must fall"),
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_prior_and_dataset_files_are_one_line_errors() {
+    let dir = std::env::temp_dir().join(format!("pbbot-badprior-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let junk = dir.join("junk.safetensors");
+    std::fs::write(&junk, b"\x10\x00\x00\x00\x00\x00\x00\x00{not json}").unwrap();
+    fails_with(
+        &[
+            "eval",
+            "--agent",
+            "pb-cnn",
+            "--prior",
+            junk.to_str().unwrap(),
+        ],
+        "corrupt",
+    );
+    fails_with(
+        &[
+            "eval",
+            "--agent",
+            "pb-cnn",
+            "--prior",
+            "/no/model.safetensors",
+        ],
+        "cannot access model file",
+    );
+    let data = dir.join("data.json");
+    std::fs::write(&data, b"{\"format\": \"pbbot-dataset\"").unwrap();
+    fails_with(
+        &[
+            "train-prior",
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            dir.join("m.safetensors").to_str().unwrap(),
+        ],
+        "corrupt or truncated",
+    );
+}
+
+#[test]
+fn collect_then_train_a_tiny_prior() {
+    let dir = std::env::temp_dir().join(format!("pbbot-collect-{}", std::process::id()));
+    let data = dir.join("d.json");
+    let model = dir.join("m.safetensors");
+    let (code, out, err) = pbbot(&[
+        "collect",
+        "--agent",
+        "random:0.12",
+        "--frames",
+        "150",
+        "--max-frames",
+        "50",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote"), "{out}");
+    let (code, _, err) = pbbot(&[
+        "train-prior",
+        "--data",
+        data.to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+        "--epochs",
+        "1",
+        "--delta",
+        "5",
+        "--heldout",
+        "0.2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("epoch   1"), "{err}");
+    let csv = std::fs::read_to_string(model.with_extension("loss.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2, "{csv}");
+    assert!(model.with_extension("json").exists());
 }

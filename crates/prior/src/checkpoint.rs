@@ -94,7 +94,10 @@ pub fn git_revision() -> String {
 /// Saves `net` and `meta` to `path` (atomically) and the sidecar beside it.
 pub fn save(net: &PriorNet, meta: &Meta, path: &Path) -> Result<(), CheckpointError> {
     let name = path.display().to_string();
-    let io = |e: String| CheckpointError::Io { path: name.clone(), message: e };
+    let io = |e: String| CheckpointError::Io {
+        path: name.clone(),
+        message: e,
+    };
     let meta_json = serde_json::to_string(meta).map_err(|e| io(e.to_string()))?;
     let mut store = SafetensorsStore::from_bytes(None).metadata("pbbot", meta_json);
     net.save_into(&mut store).map_err(|e| io(e.to_string()))?;
@@ -106,7 +109,10 @@ pub fn save(net: &PriorNet, meta: &Meta, path: &Path) -> Result<(), CheckpointEr
 
 /// Reads the metadata from a safetensors header without loading the weights.
 pub fn read_meta(bytes: &[u8], name: &str) -> Result<Meta, CheckpointError> {
-    let corrupt = |message: String| CheckpointError::Corrupt { path: name.to_string(), message };
+    let corrupt = |message: String| CheckpointError::Corrupt {
+        path: name.to_string(),
+        message,
+    };
     if bytes.len() < 8 {
         return Err(corrupt("shorter than a safetensors header".into()));
     }
@@ -133,7 +139,10 @@ pub fn load(path: &Path, device: &Device) -> Result<(PriorNet, Meta), Checkpoint
         message: e.to_string(),
     })?;
     let meta = read_meta(&bytes, &name)?;
-    let mismatch = |message: String| CheckpointError::Mismatch { path: name.clone(), message };
+    let mismatch = |message: String| CheckpointError::Mismatch {
+        path: name.clone(),
+        message,
+    };
     if meta.format != FORMAT || meta.version != VERSION {
         return Err(mismatch(format!(
             "format {} v{} (expected {FORMAT} v{VERSION})",
@@ -150,14 +159,22 @@ pub fn load(path: &Path, device: &Device) -> Result<(PriorNet, Meta), Checkpoint
         )));
     }
     if meta.actions != flappy::Action::COUNT {
-        return Err(mismatch(format!("{} actions, the game has {}", meta.actions, flappy::Action::COUNT)));
+        return Err(mismatch(format!(
+            "{} actions, the game has {}",
+            meta.actions,
+            flappy::Action::COUNT
+        )));
     }
     let mut net = PriorNet::new(meta.actions, device);
-    let mut store = SafetensorsStore::from_bytes(Some(bytes)).validate(true).allow_partial(false);
-    let result = net.load_from(&mut store).map_err(|e| CheckpointError::Corrupt {
-        path: name.clone(),
-        message: e.to_string().lines().next().unwrap_or("").to_string(),
-    })?;
+    let mut store = SafetensorsStore::from_bytes(Some(bytes))
+        .validate(true)
+        .allow_partial(false);
+    let result = net
+        .load_from(&mut store)
+        .map_err(|e| CheckpointError::Corrupt {
+            path: name.clone(),
+            message: e.to_string().lines().next().unwrap_or("").to_string(),
+        })?;
     if !result.errors.is_empty() || !result.missing.is_empty() {
         return Err(mismatch(format!(
             "{} tensors with the wrong shape, {} missing",

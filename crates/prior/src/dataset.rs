@@ -133,7 +133,10 @@ impl Dataset {
             render80(&env, &mut frame);
             stack.reset(&frame);
             for t in 0u32.. {
-                let state = (env.bird_y(), env.pipes().iter().map(|p| [p.x, p.gap_top]).collect());
+                let state = (
+                    env.bird_y(),
+                    env.pipes().iter().map(|p| [p.x, p.gap_top]).collect(),
+                );
                 let frames_arg = agent.needs_frames().then_some(&stack);
                 let action = agent.act(&obs, frames_arg);
                 let step = env.step(action);
@@ -184,7 +187,10 @@ impl Dataset {
             path: name.clone(),
             message: e.to_string(),
         })?;
-        ds.check().map_err(|message| DatasetError::Invalid { path: name, message })?;
+        ds.check().map_err(|message| DatasetError::Invalid {
+            path: name,
+            message,
+        })?;
         Ok(ds)
     }
 
@@ -193,7 +199,10 @@ impl Dataset {
             return Err(format!("format is `{}`, expected `{FORMAT}`", self.format));
         }
         if self.version != VERSION {
-            return Err(format!("version {} is not supported (expected {VERSION})", self.version));
+            return Err(format!(
+                "version {} is not supported (expected {VERSION})",
+                self.version
+            ));
         }
         if self.preprocessing != PREPROCESSING {
             return Err(format!(
@@ -223,7 +232,8 @@ impl Dataset {
             if usize::from(f.action) >= Action::COUNT || !f.bird_y.is_finite() {
                 return Err(format!("frame {i} has an invalid action or position"));
             }
-            if f.pipes.len() > flappy::MAX_PIPES || f.pipes.iter().flatten().any(|v| !v.is_finite()) {
+            if f.pipes.len() > flappy::MAX_PIPES || f.pipes.iter().flatten().any(|v| !v.is_finite())
+            {
                 return Err(format!("frame {i} has invalid pipes"));
             }
         }
@@ -241,7 +251,10 @@ impl Dataset {
                 continue;
             }
             let window = &self.frames[i..end];
-            if window.iter().any(|f| f.game != self.frames[i].game || f.crashed) {
+            if window
+                .iter()
+                .any(|f| f.game != self.frames[i].game || f.crashed)
+            {
                 continue;
             }
             let mut alpha = [0f32; Action::COUNT];
@@ -259,7 +272,14 @@ impl Dataset {
         let scenario = Scenario {
             bird_y: f.bird_y,
             bird_velocity: 0.0,
-            pipes: f.pipes.iter().map(|p| Pipe { x: p[0], gap_top: p[1] }).collect(),
+            pipes: f
+                .pipes
+                .iter()
+                .map(|p| Pipe {
+                    x: p[0],
+                    gap_top: p[1],
+                })
+                .collect(),
         };
         env.reset_to(&scenario, 0);
         render80(env, out);

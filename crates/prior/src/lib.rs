@@ -23,10 +23,19 @@ use std::path::Path;
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced, then
 /// renamed over the target, so a crash never leaves a half-written file.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
-    let name = path.file_name().ok_or_else(|| std::io::Error::other("not a file path"))?;
-    let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
+    let name = path
+        .file_name()
+        .ok_or_else(|| std::io::Error::other("not a file path"))?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let mut f = std::fs::File::create(&tmp)?;
     f.write_all(bytes)?;
     f.sync_all()?;
@@ -34,6 +43,7 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 /// The CNN as a planner prior: α ← CNN(φ(s)) each decision, batch of one.
+#[derive(Clone, Debug)]
 pub struct CnnPrior {
     net: model::PriorNet,
     device: Device,
@@ -48,16 +58,30 @@ impl CnnPrior {
         Ok(CnnPrior::from_net(net, device))
     }
 
+    /// A freshly initialised (untrained) network on the CPU, e.g. for benchmarks.
+    pub fn untrained() -> CnnPrior {
+        let device = Device::flex();
+        CnnPrior::from_net(model::PriorNet::new(flappy::Action::COUNT, &device), device)
+    }
+
     /// Wraps a network already on `device`.
     pub fn from_net(net: model::PriorNet, device: Device) -> CnnPrior {
-        CnnPrior { net, device, input: vec![0; STACK * FRAME_LEN] }
+        CnnPrior {
+            net,
+            device,
+            input: vec![0; STACK * FRAME_LEN],
+        }
     }
 
     /// α for one stack of frames.
     pub fn alpha_of(&mut self, frames: &FrameStack) -> Vec<f32> {
         frames.write_to(&mut self.input);
         let x = model::input_tensor(&self.input, 1, &self.device);
-        self.net.forward(x).into_data().try_to_vec::<f32>().unwrap_or_default()
+        self.net
+            .forward(x)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default()
     }
 }
 
@@ -74,7 +98,11 @@ impl Prior for CnnPrior {
                 let out = self.alpha_of(f);
                 for (a, v) in alpha.iter_mut().zip(out) {
                     // The floor keeps α valid even if the weights produce a non-finite value.
-                    *a = if v.is_finite() { f64::from(v).max(model::ALPHA_FLOOR) } else { 1.0 };
+                    *a = if v.is_finite() {
+                        f64::from(v).max(model::ALPHA_FLOOR)
+                    } else {
+                        1.0
+                    };
                 }
             }
             None => alpha.fill(1.0),

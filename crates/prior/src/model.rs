@@ -29,8 +29,12 @@ impl PriorNet {
     /// A freshly initialised network for `actions` outputs on `device`.
     pub fn new(actions: usize, device: &Device) -> PriorNet {
         PriorNet {
-            conv1: Conv2dConfig::new([4, 32], [8, 8]).with_stride([4, 4]).init(device),
-            conv2: Conv2dConfig::new([32, 64], [4, 4]).with_stride([2, 2]).init(device),
+            conv1: Conv2dConfig::new([4, 32], [8, 8])
+                .with_stride([4, 4])
+                .init(device),
+            conv2: Conv2dConfig::new([32, 64], [4, 4])
+                .with_stride([2, 2])
+                .init(device),
             conv3: Conv2dConfig::new([64, 64], [2, 2]).init(device),
             fc1: LinearConfig::new(64 * FEATURE_SIDE * FEATURE_SIDE, 512).init(device),
             fc2: LinearConfig::new(512, actions).init(device),

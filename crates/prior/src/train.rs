@@ -7,8 +7,8 @@ use burn::optim::{AdamConfig, GradientsParams, SgdConfig};
 use burn::prelude::*;
 use flappy::render::{FRAME_LEN, STACK};
 use flappy::{Action, Env, Limits};
-use rand::seq::SliceRandom;
 use rand::SeedableRng;
+use rand::seq::SliceRandom;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -105,15 +105,27 @@ fn split(ds: &Dataset, targets: &[Target], fraction: f64, seed: u64) -> (Vec<Tar
 }
 
 /// Renders a batch's stacks and targets.
-fn batch_tensors(ds: &Dataset, env: &mut Env, batch: &[Target], device: &Device) -> (Tensor<4>, Tensor<2>) {
+fn batch_tensors(
+    ds: &Dataset,
+    env: &mut Env,
+    batch: &[Target],
+    device: &Device,
+) -> (Tensor<4>, Tensor<2>) {
     let mut stacks = vec![0u8; batch.len() * STACK * FRAME_LEN];
     let mut alphas = Vec::with_capacity(batch.len() * Action::COUNT);
     for (i, t) in batch.iter().enumerate() {
-        ds.stack(t.frame, env, &mut stacks[i * STACK * FRAME_LEN..(i + 1) * STACK * FRAME_LEN]);
+        ds.stack(
+            t.frame,
+            env,
+            &mut stacks[i * STACK * FRAME_LEN..(i + 1) * STACK * FRAME_LEN],
+        );
         alphas.extend_from_slice(&t.alpha);
     }
     let x = input_tensor(&stacks, batch.len(), device);
-    let y = Tensor::from_data(TensorData::new(alphas, [batch.len(), Action::COUNT]), device);
+    let y = Tensor::from_data(
+        TensorData::new(alphas, [batch.len(), Action::COUNT]),
+        device,
+    );
     (x, y)
 }
 
@@ -122,7 +134,13 @@ fn mse(pred: Tensor<2>, target: Tensor<2>) -> Tensor<1> {
 }
 
 /// Mean loss over `pairs` without gradients.
-pub fn evaluate(net: &PriorNet, ds: &Dataset, pairs: &[Target], batch_size: usize, device: &Device) -> f64 {
+pub fn evaluate(
+    net: &PriorNet,
+    ds: &Dataset,
+    pairs: &[Target],
+    batch_size: usize,
+    device: &Device,
+) -> f64 {
     let mut env = Env::new(ds.rules.clone(), Limits::default());
     let (mut total, mut n) = (0.0, 0usize);
     for chunk in pairs.chunks(batch_size.max(1)) {
@@ -145,13 +163,19 @@ pub fn train(
     progress: &mut dyn Progress,
 ) -> Result<(PriorNet, Meta), TrainError> {
     if config.delta == 0 || config.batch_size == 0 || config.epochs == 0 {
-        return Err(TrainError::Invalid("delta, batch size and epochs must be at least 1".into()));
+        return Err(TrainError::Invalid(
+            "delta, batch size and epochs must be at least 1".into(),
+        ));
     }
     if !(config.learning_rate.is_finite() && config.learning_rate > 0.0) {
-        return Err(TrainError::Invalid("the learning rate must be a positive number".into()));
+        return Err(TrainError::Invalid(
+            "the learning rate must be a positive number".into(),
+        ));
     }
     if !(0.0..1.0).contains(&config.heldout_fraction) {
-        return Err(TrainError::Invalid("the held-out fraction must be in [0, 1)".into()));
+        return Err(TrainError::Invalid(
+            "the held-out fraction must be in [0, 1)".into(),
+        ));
     }
     let targets = ds.targets(config.delta);
     let (train_pairs, heldout) = split(ds, &targets, config.heldout_fraction, config.seed);

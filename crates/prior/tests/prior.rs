@@ -4,11 +4,11 @@ use burn::prelude::*;
 use flappy::agents::{Agent, FlapEvery, RandomAgent};
 use flappy::render::{FRAME_LEN, FrameStack, STACK, render80};
 use flappy::{Env, Limits, Preset};
+use prior::CnnPrior;
 use prior::checkpoint;
 use prior::dataset::{Dataset, FrameRecord};
 use prior::model::{PriorNet, input_tensor};
 use prior::train::{LossPoint, OptimizerKind, Progress, TrainConfig, train};
-use prior::CnnPrior;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("pbbot-prior-{}-{name}", std::process::id()));
@@ -17,7 +17,15 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 fn record(game: u32, t: u32, action: u8, crashed: bool) -> FrameRecord {
-    FrameRecord { game, t, bird_y: 200.0, pipes: vec![[288.0, 120.0]], action, reward: 0.1, crashed }
+    FrameRecord {
+        game,
+        t,
+        bird_y: 200.0,
+        pipes: vec![[288.0, 120.0]],
+        action,
+        reward: 0.1,
+        crashed,
+    }
 }
 
 fn hand_made() -> Dataset {
@@ -48,7 +56,13 @@ fn targets_count_the_next_delta_actions_and_skip_crashes() {
     let got: Vec<(usize, [f32; 2])> = t.iter().map(|t| (t.frame, t.alpha)).collect();
     assert_eq!(
         got,
-        vec![(0, [2.0, 1.0]), (1, [2.0, 1.0]), (2, [2.0, 1.0]), (6, [1.0, 2.0]), (7, [1.0, 2.0])]
+        vec![
+            (0, [2.0, 1.0]),
+            (1, [2.0, 1.0]),
+            (2, [2.0, 1.0]),
+            (6, [1.0, 2.0]),
+            (7, [1.0, 2.0])
+        ]
     );
     assert!(ds.targets(7).is_empty());
 }
@@ -102,7 +116,17 @@ impl Progress for Quiet {
 fn small_dataset() -> Dataset {
     let make = || Box::new(RandomAgent::new(0.15)) as Box<dyn Agent>;
     let rules = Preset::Dqn.rules();
-    Dataset::collect(&make, &rules, Limits { max_score: None, max_frames: Some(60) }, 400, 1, |_| {})
+    Dataset::collect(
+        &make,
+        &rules,
+        Limits {
+            max_score: None,
+            max_frames: Some(60),
+        },
+        400,
+        1,
+        |_| {},
+    )
 }
 
 #[test]
@@ -163,7 +187,12 @@ fn bad_model_files_are_rejected() {
     assert!(missing.to_string().contains("cannot access"), "{missing}");
     let junk = dir.join("junk.safetensors");
     std::fs::write(&junk, b"not a model at all").unwrap();
-    assert!(checkpoint::load(&junk, &device).unwrap_err().to_string().contains("corrupt"));
+    assert!(
+        checkpoint::load(&junk, &device)
+            .unwrap_err()
+            .to_string()
+            .contains("corrupt")
+    );
 
     // A real checkpoint, then truncated and with a wrong preprocessing tag.
     let good = dir.join("good.safetensors");
@@ -190,7 +219,15 @@ fn bad_model_files_are_rejected() {
     let err = checkpoint::load(&cut, &device).unwrap_err().to_string();
     assert!(err.contains("corrupt"), "{err}");
     let other = dir.join("other.safetensors");
-    checkpoint::save(&net, &checkpoint::Meta { preprocessing: "rgb84-v9".into(), ..meta.clone() }, &other).unwrap();
+    checkpoint::save(
+        &net,
+        &checkpoint::Meta {
+            preprocessing: "rgb84-v9".into(),
+            ..meta.clone()
+        },
+        &other,
+    )
+    .unwrap();
     let err = checkpoint::load(&other, &device).unwrap_err().to_string();
     assert!(err.contains("preprocessing"), "{err}");
 
@@ -198,7 +235,10 @@ fn bad_model_files_are_rejected() {
     let wide = dir.join("wide.safetensors");
     checkpoint::save(&PriorNet::new(3, &device), &meta, &wide).unwrap();
     let err = checkpoint::load(&wide, &device).unwrap_err().to_string();
-    assert!(err.contains("does not match") || err.contains("corrupt"), "{err}");
+    assert!(
+        err.contains("does not match") || err.contains("corrupt"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -210,13 +250,28 @@ fn bad_datasets_are_rejected() {
     assert_eq!(Dataset::load(&path).unwrap(), ds);
     let bytes = std::fs::read(&path).unwrap();
     std::fs::write(&path, &bytes[..bytes.len() - 20]).unwrap();
-    assert!(Dataset::load(&path).unwrap_err().to_string().contains("corrupt or truncated"));
+    assert!(
+        Dataset::load(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("corrupt or truncated")
+    );
     let mut v = ds.clone();
     v.version = 99;
     v.save(&path).unwrap();
-    assert!(Dataset::load(&path).unwrap_err().to_string().contains("version 99"));
+    assert!(
+        Dataset::load(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("version 99")
+    );
     let mut gap = ds.clone();
     gap.frames.remove(2);
     gap.save(&path).unwrap();
-    assert!(Dataset::load(&path).unwrap_err().to_string().contains("does not follow"));
+    assert!(
+        Dataset::load(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("does not follow")
+    );
 }
