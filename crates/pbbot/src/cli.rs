@@ -44,6 +44,8 @@ pub enum Command {
     TrainPrior(crate::learn::TrainArgs),
     /// Show the prior's α on a must-climb and a must-fall frame (the paper's Figure 2).
     Prior(crate::learn::PriorArgs),
+    /// Play games nobody here wrote: the JSON-lines agent protocol (docs/protocol.md).
+    Serve(crate::serve::ServeArgs),
 }
 
 /// Which game: a preset and an optional TOML overlay.

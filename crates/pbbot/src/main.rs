@@ -4,11 +4,20 @@ mod bench;
 mod cli;
 mod learn;
 mod output;
+mod serve;
 
 use anyhow::Result;
 use clap::Parser;
 
 fn main() {
+    // Behave like other command-line tools when the reader of stdout goes away (`| head`):
+    // exit quietly instead of panicking on a failed write.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE at start-up, before any thread
+    // exists, has no other effect.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args = cli::Cli::parse();
     if let Err(e) = run(args) {
         eprintln!("error: {e:#}");
@@ -28,5 +37,6 @@ fn run(args: cli::Cli) -> Result<()> {
         Command::Collect(a) => learn::collect(a),
         Command::TrainPrior(a) => learn::train_prior(a),
         Command::Prior(a) => learn::explain(a),
+        Command::Serve(a) => serve::serve(a),
     }
 }

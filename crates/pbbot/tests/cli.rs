@@ -289,3 +289,127 @@ fn collect_then_train_a_tiny_prior() {
     assert_eq!(csv.lines().count(), 2, "{csv}");
     assert!(model.with_extension("json").exists());
 }
+
+/// Runs `pbbot serve --stdio` on `input` lines and returns the reply lines.
+fn serve(input: &str, extra: &[&str]) -> Vec<serde_json::Value> {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pbbot"))
+        .args([
+            "serve",
+            "--stdio",
+            "--agent",
+            "pb-uniform",
+            "--budget-samples",
+            "64",
+        ])
+        .args(extra)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("every reply is one JSON line"))
+        .collect()
+}
+
+#[test]
+fn protocol_survives_bad_messages_and_plays_a_game() {
+    let mut input = String::new();
+    input.push_str("{\"type\":\"obs\",\"bird\":{\"x\":57,\"y\":200},\"ground_y\":404.48}\n"); // before hello
+    input.push_str("{\"type\":\"hello\",\"version\":1}\n");
+    input.push_str("not json\n");
+    input.push_str("{\"type\":\"obs\",\"bird\":{\"x\":57,\"y\":200},\"ground_y\":404.48}\n"); // before reset
+    input.push_str("{\"type\":\"jump\"}\n");
+    input.push_str(&format!(
+        "{{\"type\":\"obs\",\"pad\":\"{}\"}}\n",
+        "x".repeat(1 << 21)
+    )); // oversized
+    input.push_str("{\"type\":\"reset\",\"seed\":3}\n");
+    input.push_str("{\"type\":\"obs\",\"bird\":{\"x\":57,\"y\":\"high\"},\"ground_y\":404.48}\n");
+    // A real game from our env, fed frame by frame through the protocol.
+    let mut env = flappy_env();
+    let (mut obs, _) = env.reset(3);
+    let n_frames = 40;
+    for _ in 0..n_frames {
+        input.push_str(&obs_line(&obs));
+        let a = if obs.bird.y > 250.0 {
+            flappy::Action::Flap
+        } else {
+            flappy::Action::Idle
+        };
+        obs = env.step(a).obs;
+    }
+    input.push_str("{\"type\":\"end\",\"score\":0}\n");
+    let replies = serve(&input, &[]);
+    let kinds: Vec<&str> = replies
+        .iter()
+        .map(|r| r["type"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        &kinds[..8],
+        &[
+            "error", "hello", "error", "error", "error", "error", "ready", "error"
+        ]
+    );
+    assert!(
+        replies[0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("hello first")
+    );
+    assert!(replies[3]["message"].as_str().unwrap().contains("reset"));
+    assert!(
+        replies[5]["message"]
+            .as_str()
+            .unwrap()
+            .contains("longer than")
+    );
+    assert_eq!(replies[1]["actions"], serde_json::json!(["idle", "flap"]));
+    let actions = &replies[8..8 + n_frames];
+    assert!(
+        actions
+            .iter()
+            .all(|r| r["type"] == "action" && r["action"].as_u64().unwrap() <= 1)
+    );
+    assert_eq!(replies.last().unwrap()["type"], "ok");
+    // By the end the bot has fitted gravity from what it was shown.
+    let last = &actions[n_frames - 1];
+    assert!(
+        !last["defaults_in_use"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|d| d == "gravity"),
+        "{last}"
+    );
+}
+
+fn flappy_env() -> flappy::Env {
+    flappy::Env::new(flappy::Preset::Dqn.rules(), flappy::Limits::default())
+}
+
+fn obs_line(obs: &flappy::Observation) -> String {
+    let pipes: Vec<serde_json::Value> = obs
+        .pipes()
+        .iter()
+        .map(|p| serde_json::json!({"x": p.x, "gap_top": p.gap_top, "gap_bottom": p.gap_bottom, "width": p.width}))
+        .collect();
+    let msg = serde_json::json!({"type": "obs", "bird": {"x": obs.bird.x, "y": obs.bird.y, "w": obs.bird.w, "h": obs.bird.h},
+        "pipes": pipes, "ground_y": obs.ground_y, "screen": {"w": obs.screen_width, "h": obs.screen_height}});
+    format!("{msg}\n")
+}

@@ -117,6 +117,10 @@ pub struct FittedModel {
     pub flap: ActionEffect,
     /// Terminal fall speed, once the bird was seen falling at a capped speed.
     pub max_fall: Option<f64>,
+    /// The fastest fall seen so far (px per frame); until a cap is confirmed, simulations
+    /// assume the bird falls no faster than this: assuming no cap would let imagined plans
+    /// drop into gaps faster than the real bird can.
+    pub fastest_fall: f64,
     /// The top of the screen holds the bird at y = 0 (seen clamping it).
     pub ceiling_clamp: bool,
     /// Pipe motion in px per frame, leftwards.
@@ -264,6 +268,7 @@ fn default_model() -> FittedModel {
             residual_add: f64::NAN,
         },
         max_fall: None,
+        fastest_fall: 0.0,
         ceiling_clamp: false,
         pipe_speed: Estimate::default_value(4.0, 0.0),
         pipe_spacing: Estimate::default_value(150.0, 0.0),
@@ -426,6 +431,7 @@ impl Observer {
             .filter(|t| (t.u - top_speed).abs() < 1e-9 && t.u_prev >= t.u - 1e-9)
             .count();
         m.max_fall = (at_cap >= 2).then_some(top_speed);
+        m.fastest_fall = top_speed.max(0.0);
         let below_cap = move |t: &&Transition| m.max_fall.is_none_or(|cap| t.u < cap - 1e-9);
         let g = Estimate::from_samples(idle().filter(below_cap).map(|t| t.u - t.u_prev));
         match g {

@@ -48,6 +48,7 @@ fn recovers_the_dqn_constants_exactly() {
     close("flap", m.flap.gamma.mean, -9.0, 1e-9);
     assert!(m.flap.residual_add > 1.0, "add hypothesis should fit badly");
     assert_eq!(m.max_fall, Some(10.0));
+    assert_eq!(m.fastest_fall, 10.0);
     close("pipe speed", m.pipe_speed.mean, 4.0, 1e-9);
     assert!((144.0..=152.0).contains(&m.pipe_spacing.mean));
     assert_eq!((m.gap_size, m.pipe_width), (100.0, 52.0));
@@ -155,6 +156,15 @@ fn defaults_are_reported_until_data_arrives() {
     o.new_game(&env.observation());
     let d = &o.model().defaults_in_use;
     assert!(d.contains(&"gravity") && d.contains(&"flap"), "{d:?}");
+    // Before the cap is seen, the fastest fall seen so far stands in for it.
+    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
+    let (obs, _) = env.reset(0);
+    let mut o = Observer::new();
+    o.new_game(&obs);
+    for _ in 0..6 {
+        o.observe(0, &env.step(Action::Idle).obs);
+    }
+    assert_eq!((o.model().max_fall, o.model().fastest_fall), (None, 6.0));
     // Converges within the first seconds (here: 3 s of the controller's play).
     let o = observe(Preset::Dqn.rules(), 90, 5);
     assert!(

@@ -111,7 +111,7 @@ impl Agent for PbAgent {
             self.observer.observe(a, obs);
         }
         let prior_start = Instant::now();
-        let mut alpha = [0.0; 2];
+        let mut alpha = [0.0; Action::COUNT];
         self.prior.alpha(obs, frames, &mut alpha);
         let prior_ns = prior_start.elapsed().as_nanos() as u64;
         let sim = FlappySim::new(

@@ -119,7 +119,9 @@ impl FlappySim {
             gap_span: model.gap_size - bird_h,
             idle_mean: model.idle.gamma.mean,
             idle_std: model.idle.gamma.std,
-            max_fall: model.max_fall.unwrap_or(f64::INFINITY),
+            max_fall: model
+                .max_fall
+                .unwrap_or(model.fastest_fall.max(velocity).max(model.idle.gamma.mean)),
             flap_sets: model.flap.kind == EffectKind::Set,
             flap_mean: model.flap.gamma.mean,
             flap_std: model.flap.gamma.std,
