@@ -413,7 +413,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 5)]
     pub games: u64,
     /// Score cap per game, to keep the demo short.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 100)]
     pub max_score: u32,
     /// ε in milliseconds.
     #[arg(long, default_value_t = 1.5)]
