@@ -136,7 +136,7 @@ pub fn summarise(
 /// The human-readable table for one or more summaries.
 pub fn print_table(rows: &[Summary]) {
     println!(
-        "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7} {:>6} {:>10} {:>10} {:>9}",
+        "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7} {:>6} {:>10} {:>9} {:>10} {:>9}",
         "agent",
         "mode",
         "budget",
@@ -145,6 +145,7 @@ pub fn print_table(rows: &[Summary]) {
         "median",
         "max",
         "ms/dec",
+        "prior ms",
         "samples",
         "survive"
     );
