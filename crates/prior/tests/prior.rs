@@ -166,7 +166,15 @@ fn training_lowers_the_loss_and_checkpoints_round_trip() {
     let (c, meta2) = checkpoint::load(&out2, &device).unwrap();
     let yc: Vec<f32> = c.forward(x()).into_data().try_to_vec().unwrap();
     assert_eq!(ya, yc);
-    assert_eq!(meta, meta2);
+    // JSON carries the losses to within an ulp (serde_json's default float parsing).
+    assert!((meta.heldout_loss - meta2.heldout_loss).abs() <= 1e-12 * meta.heldout_loss.abs());
+    assert!((meta.train_loss - meta2.train_loss).abs() <= 1e-12 * meta.train_loss.abs());
+    let no_losses = |m: &checkpoint::Meta| checkpoint::Meta {
+        train_loss: 0.0,
+        heldout_loss: 0.0,
+        ..m.clone()
+    };
+    assert_eq!(no_losses(&meta), no_losses(&meta2));
 
     // The prior wrapper gives the same α.
     let mut p = CnnPrior::load(&out).unwrap();
