@@ -15,6 +15,8 @@ use std::sync::{Arc, Mutex};
 
 /// The shipped prior, relative to the repository root.
 pub const DEFAULT_PRIOR: &str = "models/prior-default.safetensors";
+/// The shipped A3C model, relative to the repository root.
+pub const DEFAULT_A3C: &str = "models/a3c-features.safetensors";
 
 /// Bots that think about physics: probabilistic-programming agents for Flappy Bird.
 #[derive(Parser)]
@@ -44,6 +46,8 @@ pub enum Command {
     TrainPrior(crate::learn::TrainArgs),
     /// Show the prior's α on a must-climb and a must-fall frame (the paper's Figure 2).
     Prior(crate::learn::PriorArgs),
+    /// Train the A3C baseline (features: an MLP on positions; pixels: the prior's CNN trunk).
+    TrainA3c(crate::rl::TrainA3cArgs),
     /// Play games nobody here wrote: the JSON-lines agent protocol (docs/protocol.md).
     Serve(crate::serve::ServeArgs),
 }
@@ -91,9 +95,15 @@ pub enum ModeArg {
 /// Which agent and, for PB agents, how it plans.
 #[derive(Args, Clone)]
 pub struct AgentArgs {
-    /// idle | random[:P] | flap-every-N | pb-uniform | pb-cnn
+    /// idle | random[:P] | flap-every-N | pb-uniform | pb-cnn | a3c
     #[arg(long, default_value = "pb-uniform")]
     pub agent: String,
+    /// The trained network of `a3c` (from `pbbot train-a3c`).
+    #[arg(long, value_name = "FILE", default_value = DEFAULT_A3C)]
+    pub model: PathBuf,
+    /// `a3c`: sample actions from π instead of playing greedily.
+    #[arg(long)]
+    pub sample: bool,
     /// The CNN prior of `pb-cnn` (safetensors checkpoint).
     #[arg(long, value_name = "FILE", default_value = DEFAULT_PRIOR)]
     pub prior: PathBuf,
@@ -270,13 +280,18 @@ impl AgentArgs {
             };
             return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
         }
+        if name == "a3c" {
+            let policy = a3c::agent::Policy::load(&self.model).map_err(anyhow::Error::msg)?;
+            let sample = self.sample;
+            return Ok(Box::new(move || policy.agent(sample)));
+        }
         if let Some(make) = self.pb_maker()? {
             return Ok(Box::new(move || Box::new(make()) as Box<dyn Agent>));
         }
         match name.as_str() {
             "idle" => Ok(Box::new(|| Box::new(Idle))),
             other => bail!(
-                "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform, pb-cnn)"
+                "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform, pb-cnn, a3c)"
             ),
         }
     }
@@ -452,6 +467,8 @@ impl AgentArgs {
         AgentArgs {
             agent: agent.to_string(),
             prior: PathBuf::from(DEFAULT_PRIOR),
+            model: PathBuf::from(DEFAULT_A3C),
+            sample: false,
             mode,
             budget_ms: Some(budget_ms),
             budget_samples: None,

@@ -28,7 +28,7 @@ pub struct CollectArgs {
     pub seed: u64,
 }
 
-fn bar(len: u64, template: &str) -> ProgressBar {
+pub fn bar(len: u64, template: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     bar.set_style(
         ProgressStyle::with_template(template)

@@ -4,6 +4,7 @@ mod bench;
 mod cli;
 mod learn;
 mod output;
+mod rl;
 mod serve;
 
 use anyhow::Result;
@@ -37,6 +38,7 @@ fn run(args: cli::Cli) -> Result<()> {
         Command::Collect(a) => learn::collect(a),
         Command::TrainPrior(a) => learn::train_prior(a),
         Command::Prior(a) => learn::explain(a),
+        Command::TrainA3c(a) => rl::train_a3c(a),
         Command::Serve(a) => serve::serve(a),
     }
 }

@@ -1,0 +1,228 @@
+//! `pbbot train-a3c`: the A3C baseline's training run (progress bar, learning-curve CSV,
+//! periodic atomic checkpoints, resume).
+
+use crate::learn::bar;
+use crate::output::atomic_write;
+use a3c::checkpoint::{self, Loaded};
+use a3c::conv::PixelNet;
+use a3c::mlp::Mlp;
+use a3c::train::{CURVE_HEADER, CurvePoint, Hooks, Learner, Schedule, TrainState, train};
+use a3c::{Config, Network, ObsKind, features::obs_len};
+use anyhow::{Result, bail};
+use clap::Args;
+use flappy::{Preset, Rules};
+use indicatif::ProgressBar;
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct TrainA3cArgs {
+    #[command(flatten)]
+    pub config: Config,
+    /// Rule preset: dqn (default), flappy-classic, gymnasium.
+    #[arg(long, default_value = "dqn")]
+    pub preset: String,
+    /// TOML file overriding single fields of the preset (see `pbbot rules`).
+    #[arg(long, value_name = "FILE")]
+    pub physics: Option<PathBuf>,
+    /// Checkpoint to write (safetensors; a `.json` sidecar is written beside it).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Continue from the checkpoint at --out (its frames count towards --frames).
+    #[arg(long)]
+    pub resume: bool,
+    /// Learning-curve CSV [default: OUT with extension .curve.csv].
+    #[arg(long, value_name = "FILE")]
+    pub curve: Option<PathBuf>,
+    /// Frames per learning-curve row (one "epoch" of Figure 3(b)).
+    #[arg(long, default_value_t = 100_000)]
+    pub log_every: u64,
+    /// Frames between checkpoints.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub checkpoint_every: u64,
+    /// No progress bar (rows go to stderr instead).
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Progress bar, CSV rows and checkpoints for one run.
+struct Watcher<N: Network> {
+    bar: ProgressBar,
+    quiet: bool,
+    csv: String,
+    csv_path: PathBuf,
+    out: PathBuf,
+    config: Config,
+    save: fn(&Learner<N>, &Config, &Path) -> Result<(), String>,
+}
+
+impl<N: Network> Hooks<N> for Watcher<N> {
+    fn tick(&mut self, state: &TrainState, frames_per_s: f64) {
+        self.bar.set_position(state.frames);
+        let mean = state
+            .recent_mean()
+            .map_or("-".to_string(), |m| format!("{m:.1}"));
+        self.bar.set_message(format!(
+            "{:.0} frames/s, {} episodes, mean score (last 100) {mean}, best {}",
+            frames_per_s, state.episodes, state.best_score
+        ));
+    }
+    fn row(&mut self, p: &CurvePoint) {
+        self.csv.push_str(&p.csv());
+        self.csv.push('\n');
+        if self.quiet {
+            eprintln!("{CURVE_HEADER}\n{}", p.csv());
+        }
+        // The curve is rewritten whole each row, so a crash never leaves a torn file.
+        if let Err(e) = atomic_write(&self.csv_path, self.csv.as_bytes()) {
+            self.bar.println(format!(
+                "warning: cannot write {}: {e}",
+                self.csv_path.display()
+            ));
+        }
+    }
+    fn checkpoint(&mut self, learner: &Learner<N>) -> Result<(), String> {
+        (self.save)(learner, &self.config, &self.out)
+    }
+}
+
+/// Keeps the rows of an old curve up to `frames` (a resumed run rewrites what follows).
+fn old_curve(path: &Path, frames: u64) -> String {
+    let mut csv = format!("{CURVE_HEADER}\n");
+    if let Ok(old) = std::fs::read_to_string(path) {
+        for line in old.lines().skip(1) {
+            let f = line.split(',').next().and_then(|f| f.parse::<u64>().ok());
+            if f.is_some_and(|f| f <= frames) {
+                csv.push_str(line);
+                csv.push('\n');
+            }
+        }
+    }
+    csv
+}
+
+fn run<N: Network>(
+    a: &TrainA3cArgs,
+    rules: &Rules,
+    learner: Learner<N>,
+    save: fn(&Learner<N>, &Config, &Path) -> Result<(), String>,
+) -> Result<TrainState> {
+    let csv_path = a
+        .curve
+        .clone()
+        .unwrap_or_else(|| a.out.with_extension("curve.csv"));
+    let csv = if a.resume {
+        old_curve(&csv_path, learner.state.frames)
+    } else {
+        format!("{CURVE_HEADER}\n")
+    };
+    let progress = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        bar(
+            a.config.frames,
+            "a3c [{bar:30}] {human_pos}/{human_len} frames {elapsed} (eta {eta}) {msg}",
+        )
+    };
+    progress.set_position(learner.state.frames);
+    let mut watcher = Watcher {
+        bar: progress,
+        quiet: a.quiet,
+        csv,
+        csv_path,
+        out: a.out.clone(),
+        config: a.config.clone(),
+        save,
+    };
+    let schedule = Schedule {
+        log_every: a.log_every,
+        checkpoint_every: a.checkpoint_every,
+    };
+    let learner =
+        train(learner, rules, &a.config, schedule, &mut watcher).map_err(anyhow::Error::msg)?;
+    watcher.bar.finish_and_clear();
+    println!("curve in {}", watcher.csv_path.display());
+    Ok(learner.state)
+}
+
+pub fn train_a3c(a: TrainA3cArgs) -> Result<()> {
+    a.config.validate().map_err(anyhow::Error::msg)?;
+    if a.log_every == 0 || a.checkpoint_every == 0 {
+        bail!("--log-every and --checkpoint-every must be at least 1");
+    }
+    let base = Preset::from_name(&a.preset)?.rules();
+    let rules = match &a.physics {
+        Some(p) => Rules::overlay_file(&base, p)?,
+        None => base,
+    };
+    let loaded = if a.resume && a.out.exists() {
+        let loaded = checkpoint::load(&a.out).map_err(anyhow::Error::msg)?;
+        let meta = loaded.meta();
+        if meta.obs != a.config.obs || meta.config.hidden != a.config.hidden {
+            bail!(
+                "cannot resume {}: it is a {} network with {} hidden units, the flags ask for {} with {}",
+                a.out.display(),
+                meta.obs.name(),
+                meta.config.hidden,
+                a.config.obs.name(),
+                a.config.hidden
+            );
+        }
+        if meta.state.frames >= a.config.frames {
+            bail!(
+                "{} has already trained for {} frames; raise --frames to continue",
+                a.out.display(),
+                meta.state.frames
+            );
+        }
+        Some(loaded)
+    } else {
+        None
+    };
+    println!(
+        "training A3C on {} observations with {} workers for {} frames → {}",
+        a.config.obs.name(),
+        a.config.worker_count(),
+        a.config.frames,
+        a.out.display()
+    );
+    let state = match (a.config.obs, loaded) {
+        (_, Some(Loaded::Features(l, _))) => run(&a, &rules, l, checkpoint::save_features)?,
+        (_, Some(Loaded::Pixels(l, _))) => run(&a, &rules, l, checkpoint::save_pixels)?,
+        (ObsKind::Features, None) => {
+            let net = Mlp::new(
+                obs_len(ObsKind::Features),
+                a.config.hidden,
+                a.config.initial_flap_prob,
+                a.config.seed,
+            );
+            run(
+                &a,
+                &rules,
+                Learner::new(net, &a.config),
+                checkpoint::save_features,
+            )?
+        }
+        (ObsKind::Pixels, None) => {
+            let net = PixelNet::new(a.config.initial_flap_prob, a.config.seed);
+            run(
+                &a,
+                &rules,
+                Learner::new(net, &a.config),
+                checkpoint::save_pixels,
+            )?
+        }
+    };
+    println!(
+        "wrote {} after {} frames, {} episodes in {:.0} s: mean score of the last {} episodes {}, best {}",
+        a.out.display(),
+        state.frames,
+        state.episodes,
+        state.wall_s,
+        state.recent_scores.len(),
+        state
+            .recent_mean()
+            .map_or("-".into(), |m| format!("{m:.2}")),
+        state.best_score
+    );
+    Ok(())
+}
