@@ -73,8 +73,10 @@ pub struct Config {
     /// γ: discount factor.
     #[arg(long, default_value_t = 0.99)]
     pub gamma: f64,
-    /// Initial learning rate; decays linearly to 0 at `frames`.
-    #[arg(long, default_value_t = 7e-4)]
+    /// Initial learning rate; decays linearly to 0 at `frames`. (7e-4, common for Atari, let
+    /// the policy collapse onto "climb to the ceiling" on one seed in two here; 2e-4 learned
+    /// on both.)
+    #[arg(long, default_value_t = 2e-4)]
     pub learning_rate: f64,
     /// Optimiser of the shared network.
     #[arg(long, value_enum, default_value = "rmsprop")]
@@ -119,7 +121,7 @@ impl Default for Config {
             workers: 0,
             t_max: 20,
             gamma: 0.99,
-            learning_rate: 7e-4,
+            learning_rate: 2e-4,
             optimizer: OptimizerKind::Rmsprop,
             rms_decay: 0.99,
             rms_epsilon: 1e-5,

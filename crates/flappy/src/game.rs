@@ -464,3 +464,56 @@ fn noise<R: Rng>(rng: &mut R, std: f64) -> f64 {
         0.0
     }
 }
+
+/// θ*: the flap rate that holds altitude under `rules` (the paper's θ*_flap = 0.072 for its
+/// game). Flapping every k frames moves the bird by d(k) per period; θ* interpolates the rate
+/// 1/k linearly between the last k that climbs and the first that sinks. Measured by playing
+/// the env with no pipe in reach, so it follows the rules exactly (order of updates, clamps).
+/// None if no period up to 100 frames sinks (or none climbs).
+pub fn hover_flap_rate(rules: &Rules) -> Option<f64> {
+    let drift = |k: u64| -> Option<f64> {
+        let mut env = Env::new(rules.clone(), Limits::default());
+        let start = (rules.ground_y - rules.bird_height) / 2.0;
+        env.reset_to(
+            &Scenario {
+                bird_y: start,
+                bird_velocity: 0.0,
+                // Far beyond the screen: it never arrives and nothing spawns meanwhile.
+                pipes: vec![Pipe {
+                    x: 1e9,
+                    gap_top: 0.0,
+                }],
+            },
+            0,
+        );
+        // One period to settle into the cycle, then measure the next.
+        for period in 0..2 {
+            let y0 = env.bird_y();
+            for f in 0..k {
+                let step = env.step(if f == 0 { Action::Flap } else { Action::Idle });
+                if step.terminated {
+                    return None;
+                }
+            }
+            if period == 1 {
+                return Some(env.bird_y() - y0);
+            }
+        }
+        None
+    };
+    let mut previous: Option<(f64, f64)> = None;
+    for k in 1..=100u64 {
+        let Some(d) = drift(k) else { break };
+        let rate = 1.0 / k as f64;
+        if d == 0.0 {
+            return Some(rate);
+        }
+        if d > 0.0 {
+            // y grows downwards: d > 0 sinks.
+            let (r0, d0) = previous?;
+            return Some(r0 + (rate - r0) * (0.0 - d0) / (d - d0));
+        }
+        previous = Some((rate, d));
+    }
+    None
+}

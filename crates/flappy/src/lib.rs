@@ -25,6 +25,6 @@ mod rules;
 
 pub use game::{
     Action, BirdBox, Crash, Env, Info, Limits, Observation, Pipe, PipeView, Scenario, Step,
-    game_seed, splitmix64,
+    game_seed, hover_flap_rate, splitmix64,
 };
 pub use rules::{MAX_PIPES, PipeSpawn, Preset, Rules, RulesError};

@@ -460,3 +460,15 @@ fn parallel_games_equal_serial_games_on_any_thread_count() {
     }
     assert!(serial.iter().any(|g| g.score > 0));
 }
+
+#[test]
+fn hover_rate_matches_the_hand_computed_period() {
+    // DQN rules: a flap sets v = −9 and gravity adds 1 a frame, so k frames after a flap the
+    // bird has moved −9k + k(k−1)/2, which is 0 at k = 19: θ* = 1/19.
+    let theta = flappy::hover_flap_rate(&flappy::Preset::Dqn.rules()).unwrap();
+    assert!((theta - 1.0 / 19.0).abs() < 1e-12, "{theta}");
+    // Stronger gravity needs more flaps.
+    let mut heavy = flappy::Preset::Dqn.rules();
+    heavy.gravity = 2.0;
+    assert!(flappy::hover_flap_rate(&heavy).unwrap() > theta);
+}

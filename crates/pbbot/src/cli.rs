@@ -48,6 +48,12 @@ pub enum Command {
     Prior(crate::learn::PriorArgs),
     /// Train the A3C baseline (features: an MLP on positions; pixels: the prior's CNN trunk).
     TrainA3c(crate::rl::TrainA3cArgs),
+    /// Reproduce the paper's experiments: tables, charts and report.md.
+    Experiment(crate::paper::ExperimentArgs),
+    /// Watch the bot think in your browser, or play yourself (a local web page).
+    Watch(crate::watch::WatchArgs),
+    /// The human baseline recorded by `pbbot watch`.
+    Humans(crate::watch::HumansArgs),
     /// Play games nobody here wrote: the JSON-lines agent protocol (docs/protocol.md).
     Serve(crate::serve::ServeArgs),
 }
@@ -433,9 +439,52 @@ pub struct DemoArgs {
     /// ε in milliseconds.
     #[arg(long, default_value_t = 1.5)]
     pub budget_ms: f64,
+    /// Where the chart and the GIF go.
+    #[arg(long, default_value = "results/demo")]
+    pub out: PathBuf,
+    /// Seconds of the best game the GIF shows.
+    #[arg(long, default_value_t = 20.0)]
+    pub gif_seconds: f64,
+}
+
+/// One row's games with every game's action log (for replays).
+fn play_logged(
+    game: &GameArgs,
+    agent: &AgentArgs,
+    games: u64,
+    seed: u64,
+) -> Result<(Summary, Vec<Vec<flappy::Action>>)> {
+    use rayon::prelude::*;
+    let rules = game.rules()?;
+    let factory = agent.factory()?;
+    let name = factory().name();
+    let bar = progress(games, &name);
+    let played: Vec<(flappy::arena::GameResult, Vec<flappy::Action>)> = (0..games)
+        .into_par_iter()
+        .map(|k| {
+            let mut actions = Vec::new();
+            let mut a = factory();
+            let r = play_game(
+                a.as_mut(),
+                &rules,
+                game.limits(),
+                flappy::game_seed(seed, k),
+                |_, action, _| actions.push(action),
+            );
+            bar.inc(1);
+            (r, actions)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let (results, logs): (Vec<_>, Vec<_>) = played.into_iter().unzip();
+    let (mode, budget) = agent.labels()?;
+    Ok((summarise(name, mode, budget, &results), logs))
 }
 
 pub fn demo(a: DemoArgs) -> Result<()> {
+    if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0) {
+        bail!("--gif-seconds must be a positive number");
+    }
     let game = GameArgs {
         preset: "dqn".into(),
         physics: None,
@@ -447,6 +496,7 @@ pub fn demo(a: DemoArgs) -> Result<()> {
         a.games, a.max_score, a.budget_ms
     );
     let mut rows = Vec::new();
+    let mut best: Option<(u32, u64, Vec<flappy::Action>, String)> = None;
     for (agent, mode) in [
         ("random:0.1", ModeArg::Improved),
         ("pb-uniform", ModeArg::Paper),
@@ -455,9 +505,55 @@ pub fn demo(a: DemoArgs) -> Result<()> {
         ("pb-cnn", ModeArg::Improved),
     ] {
         let args = AgentArgs::parse_agent(agent, mode, a.budget_ms);
-        rows.push(evaluate(&game, &args, a.games, 0, false)?);
+        let (summary, logs) = play_logged(&game, &args, a.games, 0)?;
+        for (g, log) in summary.games.iter().zip(logs) {
+            if best.as_ref().is_none_or(|b| g.score > b.0) {
+                let label = format!(
+                    "{} ({})",
+                    summary.agent,
+                    summary.mode.clone().unwrap_or_default()
+                );
+                best = Some((g.score, g.seed, log, label));
+            }
+        }
+        rows.push(summary);
     }
     print_table(&rows);
+    let bars: Vec<experiment::charts::Bar> = rows
+        .iter()
+        .map(|r| {
+            let label = match &r.mode {
+                Some(m) => format!("{} ({m})", r.agent),
+                None => r.agent.clone(),
+            };
+            (label, r.mean_score, r.ci95)
+        })
+        .collect();
+    let charts = experiment::charts::bar_chart(
+        &a.out.join("demo"),
+        &format!(
+            "pbbot demo: mean score, {} games, ε = {} ms, cap {}",
+            a.games, a.budget_ms, a.max_score
+        ),
+        "mean score ± 95% CI",
+        &bars,
+    )
+    .map_err(anyhow::Error::msg)?;
+    println!("chart: {}", charts[0].display());
+    if let Some((score, seed, log, label)) = best {
+        let path = a.out.join("best-game.gif");
+        let options = experiment::gif::GifOptions {
+            max_frames: (a.gif_seconds * 30.0).round() as usize,
+            ..Default::default()
+        };
+        experiment::gif::write_replay(&game.rules()?, seed, &log, &path, options)
+            .map_err(anyhow::Error::msg)?;
+        println!(
+            "GIF of the best game ({label}, score {score}, seed {seed}; first {} s): {}",
+            a.gif_seconds,
+            path.display()
+        );
+    }
     Ok(())
 }
 

@@ -3,8 +3,6 @@
 use crate::cli::{AgentArgs, GameArgs};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use flappy::render::{FRAME_LEN, FrameStack, render80};
-use flappy::{Action, Env, Limits, Pipe, Preset, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
 use prior::dataset::Dataset;
 use prior::train::{LossPoint, OptimizerKind, Progress, TrainConfig, train};
@@ -200,29 +198,6 @@ pub struct PriorArgs {
     pub prior: PathBuf,
 }
 
-/// A scripted scene, stepped idle for 3 frames so the stack shows motion.
-fn scene(bird_y: f64, bird_velocity: f64, gap_top: f64) -> FrameStack {
-    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
-    env.reset_to(
-        &Scenario {
-            bird_y,
-            bird_velocity,
-            pipes: vec![Pipe { x: 160.0, gap_top }, Pipe { x: 304.0, gap_top }],
-        },
-        0,
-    );
-    let mut frame = [0u8; FRAME_LEN];
-    render80(&env, &mut frame);
-    let mut stack = FrameStack::default();
-    stack.reset(&frame);
-    for _ in 0..3 {
-        env.step(Action::Idle);
-        render80(&env, &mut frame);
-        stack.push(&frame);
-    }
-    stack
-}
-
 /// The paper's Figure 2 check: α on a frame where the bird must climb and one where it must
 /// fall.
 pub fn explain(a: PriorArgs) -> Result<()> {
@@ -231,16 +206,7 @@ pub fn explain(a: PriorArgs) -> Result<()> {
         "α = (flap, idle) from {} (paper: climb ≈ (3.6, 16.8), fall ≈ (0.7, 19.7))",
         a.prior.display()
     );
-    for (label, stack) in [
-        (
-            "must climb: bird low (y 300) and falling, gap 100..200 ahead",
-            scene(300.0, 2.0, 100.0),
-        ),
-        (
-            "must fall: bird high (y 80) and falling, gap 170..270 ahead",
-            scene(80.0, 2.0, 170.0),
-        ),
-    ] {
+    for (label, stack) in prior::figure2::scenes() {
         let alpha = cnn.alpha_of(&stack);
         let (idle, flap) = (alpha[0], alpha[1]);
         println!(

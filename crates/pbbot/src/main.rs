@@ -4,8 +4,10 @@ mod bench;
 mod cli;
 mod learn;
 mod output;
+mod paper;
 mod rl;
 mod serve;
+mod watch;
 
 use anyhow::Result;
 use clap::Parser;
@@ -39,6 +41,9 @@ fn run(args: cli::Cli) -> Result<()> {
         Command::TrainPrior(a) => learn::train_prior(a),
         Command::Prior(a) => learn::explain(a),
         Command::TrainA3c(a) => rl::train_a3c(a),
+        Command::Experiment(a) => paper::experiment(a),
+        Command::Watch(a) => watch::watch(a),
+        Command::Humans(a) => watch::humans(a),
         Command::Serve(a) => serve::serve(a),
     }
 }

@@ -413,3 +413,84 @@ fn obs_line(obs: &flappy::Observation) -> String {
         "pipes": pipes, "ground_y": obs.ground_y, "screen": {"w": obs.screen_width, "h": obs.screen_height}});
     format!("{msg}\n")
 }
+
+#[test]
+fn train_a3c_writes_model_and_curve_resumes_and_evaluates() {
+    let dir = std::env::temp_dir().join(format!("pbbot-a3c-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("a.safetensors");
+    let model_s = model.to_str().unwrap();
+    let base = [
+        "train-a3c",
+        "--workers",
+        "1",
+        "--hidden",
+        "8",
+        "--log-every",
+        "2000",
+        "--checkpoint-every",
+        "4000",
+        "--quiet",
+        "--out",
+        model_s,
+    ];
+    let (code, out, err) = pbbot(&[&base[..], &["--frames", "6000"]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote"), "{out}");
+    let curve = std::fs::read_to_string(dir.join("a.curve.csv")).unwrap();
+    assert!(curve.starts_with("frames,wall_s,episodes,mean_score_100"));
+    let rows = curve.lines().count() - 1;
+    assert!(rows >= 3, "{curve}");
+    // Resuming continues from the saved frames and keeps the old rows.
+    let (code, _, err) = pbbot(&[&base[..], &["--frames", "10000", "--resume"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("a.json")).unwrap()).unwrap();
+    let frames = meta["state"]["frames"].as_u64().unwrap();
+    assert!((10_000..10_100).contains(&frames), "{frames}");
+    let curve2 = std::fs::read_to_string(dir.join("a.curve.csv")).unwrap();
+    assert!(curve2.starts_with(&curve[..curve.len() - 1].rsplit_once('\n').unwrap().0));
+    assert!(curve2.lines().count() > curve.lines().count());
+    // Nothing left to do, another kind of network, or a bad flag: one-line errors.
+    fails_with(
+        &[&base[..], &["--frames", "5000", "--resume"]].concat(),
+        "raise --frames",
+    );
+    fails_with(
+        &[
+            &base[..],
+            &["--frames", "20000", "--resume", "--obs", "pixels"],
+        ]
+        .concat(),
+        "cannot resume",
+    );
+    fails_with(&["train-a3c", "--out", model_s, "--gamma", "2"], "--gamma");
+    for sample in [false, true] {
+        let mut args = vec![
+            "eval",
+            "--agent",
+            "a3c",
+            "--model",
+            model_s,
+            "--games",
+            "3",
+            "--max-score",
+            "5",
+            "--json",
+        ];
+        if sample {
+            args.push("--sample");
+        }
+        let (code, out, err) = pbbot(&args);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["agent"], "a3c-features");
+    }
+    let junk = dir.join("junk.safetensors");
+    std::fs::write(&junk, b"junk").unwrap();
+    fails_with(
+        &["eval", "--agent", "a3c", "--model", junk.to_str().unwrap()],
+        "not a pbbot A3C model",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

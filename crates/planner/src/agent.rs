@@ -2,6 +2,7 @@
 //! [`flappy::agents::Agent`].
 
 use crate::flappy_sim::FlappySim;
+use crate::record::{Recorder, Trajectory};
 use crate::{Budget, Decision, Options, decide};
 use flappy::agents::{Agent, AgentStats};
 use flappy::render::FrameStack;
@@ -55,6 +56,11 @@ pub struct PbAgent {
     plan: Vec<u8>,
     stats: AgentStats,
     sink: Option<DecisionSink>,
+    /// Rollouts per decision whose trajectories are kept for viewers (0: none).
+    record_plans: usize,
+    plans: Vec<Trajectory>,
+    /// The last decision, kept only when recording plans (viewers read it).
+    last: Option<Decision>,
 }
 
 impl PbAgent {
@@ -73,7 +79,27 @@ impl PbAgent {
             plan: Vec::new(),
             stats: AgentStats::default(),
             sink: None,
+            record_plans: 0,
+            plans: Vec::new(),
+            last: None,
         }
+    }
+
+    /// Keeps the imagined trajectories of the first `limit` rollouts of each decision (see
+    /// [`PbAgent::last_plans`]); the decisions themselves do not change.
+    pub fn with_plan_recording(mut self, limit: usize) -> PbAgent {
+        self.record_plans = limit;
+        self
+    }
+
+    /// The last decision (only kept with [`PbAgent::with_plan_recording`]).
+    pub fn last_decision(&self) -> Option<&Decision> {
+        self.last.as_ref()
+    }
+
+    /// The recorded plans of the last decision.
+    pub fn last_plans(&self) -> &[Trajectory] {
+        &self.plans
     }
 
     /// Calls `sink` after every decision.
@@ -122,7 +148,14 @@ impl Agent for PbAgent {
         );
         let seed = splitmix64(self.seed ^ splitmix64(self.frame));
         let warm = self.plan.get(1..).unwrap_or(&[]);
-        let decision = decide(&sim, &alpha, self.budget, &self.options, seed, warm);
+        let decision = if self.record_plans > 0 {
+            let recorder = Recorder::new(&sim, self.record_plans, |s| s.y);
+            let d = decide(&recorder, &alpha, self.budget, &self.options, seed, warm);
+            self.plans = recorder.into_trajectories();
+            d
+        } else {
+            decide(&sim, &alpha, self.budget, &self.options, seed, warm)
+        };
         self.stats.decisions += 1;
         self.stats.decision_ns += decision.elapsed_ns;
         self.stats.prior_ns += prior_ns;
@@ -133,6 +166,9 @@ impl Agent for PbAgent {
         }
         self.frame += 1;
         self.last_action = Some(decision.action);
+        if self.record_plans > 0 {
+            self.last = Some(decision.clone());
+        }
         // Keep the best plan only if it starts with what we do now.
         self.plan.clear();
         if decision.plan.first() == Some(&(decision.action as u8)) {

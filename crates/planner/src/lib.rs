@@ -18,6 +18,7 @@
 
 pub mod agent;
 pub mod flappy_sim;
+pub mod record;
 pub mod sampling;
 
 use rayon::prelude::*;

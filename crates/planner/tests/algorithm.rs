@@ -522,3 +522,38 @@ fn improved_planner_threads_a_tight_gap_that_idle_and_random_cannot() {
     );
     assert_eq!(r.score, 30);
 }
+
+#[test]
+fn recording_plans_changes_no_decision() {
+    use flappy::agents::Agent;
+    use planner::agent::{PbAgent, UniformPrior};
+    let rules = flappy::Preset::Dqn.rules();
+    let limits = flappy::Limits {
+        max_score: Some(3),
+        max_frames: Some(400),
+    };
+    let make = || {
+        PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: 1.0 }),
+            planner::Options::improved(),
+            planner::Budget::Samples(64),
+        )
+    };
+    let mut plain = make();
+    let mut recording = make().with_plan_recording(8);
+    let a = flappy::arena::play_game(&mut plain, &rules, limits, 5, |_, _, _| {});
+    let mut seen = 0;
+    let mut log = Vec::new();
+    let b = flappy::arena::play_game(&mut recording, &rules, limits, 5, |_, act, _| log.push(act));
+    assert_eq!((a.score, a.frames), (b.score, b.frames));
+    // The last decision's plans: 8 recorded, each as long as it survived, crashes flagged.
+    let plans = recording.last_plans();
+    assert_eq!(plans.len(), 8);
+    for p in plans {
+        assert!(!p.ys.is_empty() && p.first_action < 2);
+        seen += usize::from(p.crashed);
+    }
+    assert!(seen <= 8);
+    assert_eq!(recording.name(), "pb-uniform");
+}

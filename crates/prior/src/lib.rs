@@ -10,6 +10,7 @@
 
 pub mod checkpoint;
 pub mod dataset;
+pub mod figure2;
 pub mod model;
 pub mod train;
 

@@ -1,0 +1,322 @@
+//! `pbbot watch`: a local web page that shows the game live with the plans the bot imagined,
+//! and lets people play.
+//!
+//! Plain HTTP/1.1 on std threads, one thread per connection: the page and its script are
+//! compiled into the binary (no CDN, works offline); `GET /stream?…` is a Server-Sent Events
+//! stream that plays one game session at 30 fps × speed and sends each frame as JSON;
+//! `POST /control` steers a session (flap, pause, step, speed). A slow or closed client only
+//! blocks or ends its own thread; bad requests get a 400 with a reason and a log line.
+
+pub mod humans;
+pub mod session;
+
+use session::{Controls, Players, SessionSpec};
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// The page.
+pub const INDEX_HTML: &str = include_str!("../assets/index.html");
+
+/// Largest request head and body we read.
+const MAX_HEAD: usize = 16 * 1024;
+const MAX_BODY: usize = 64 * 1024;
+
+/// Server settings.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// Rule preset name.
+    pub preset: String,
+    /// Where human games are appended.
+    pub humans_file: PathBuf,
+    /// The agent the page starts with.
+    pub default_agent: String,
+    /// Log each request to stderr.
+    pub log: bool,
+}
+
+/// Shared server state.
+pub struct Server {
+    config: Config,
+    players: Players,
+    sessions: Mutex<HashMap<String, Arc<Mutex<Controls>>>>,
+}
+
+impl Server {
+    /// A server with the given models (see [`Players`]).
+    pub fn new(config: Config, players: Players) -> Arc<Server> {
+        Arc::new(Server {
+            config,
+            players,
+            sessions: Mutex::new(HashMap::new()),
+        })
+    }
+
+    fn log(&self, line: &str) {
+        if self.config.log {
+            eprintln!("watch: {line}");
+        }
+    }
+
+    /// Accepts connections forever, one thread each.
+    pub fn serve(self: &Arc<Self>, listener: TcpListener) {
+        for stream in listener.incoming() {
+            match stream {
+                Ok(s) => {
+                    let server = Arc::clone(self);
+                    std::thread::spawn(move || server.handle(s));
+                }
+                Err(e) => self.log(&format!("accept failed: {e}")),
+            }
+        }
+    }
+
+    fn handle(&self, mut stream: TcpStream) {
+        let _ = stream.set_read_timeout(Some(Duration::from_secs(10)));
+        let request = match read_request(&mut stream) {
+            Ok(r) => r,
+            Err(e) => {
+                self.log(&format!("bad request: {e}"));
+                let _ = respond(&mut stream, 400, "application/json", &error_json(&e));
+                return;
+            }
+        };
+        self.log(&format!("{} {}", request.method, request.path));
+        let result = match (request.method.as_str(), request.path.as_str()) {
+            ("GET", "/") | ("GET", "/index.html") => {
+                respond(&mut stream, 200, "text/html; charset=utf-8", INDEX_HTML)
+            }
+            ("GET", "/config") => {
+                let body = serde_json::json!({
+                    "preset": self.config.preset,
+                    "default_agent": self.config.default_agent,
+                    "agents": self.players.available(),
+                });
+                respond(&mut stream, 200, "application/json", &body.to_string())
+            }
+            ("GET", "/stream") => {
+                self.stream(stream, &request.query);
+                return;
+            }
+            ("POST", "/control") => {
+                let (code, body) = self.control(&request.body);
+                respond(&mut stream, code, "application/json", &body)
+            }
+            ("GET", _) | ("POST", _) => respond(
+                &mut stream,
+                404,
+                "application/json",
+                &error_json("no such page"),
+            ),
+            _ => respond(
+                &mut stream,
+                405,
+                "application/json",
+                &error_json("only GET and POST"),
+            ),
+        };
+        if let Err(e) = result {
+            self.log(&format!("write failed: {e}"));
+        }
+    }
+
+    fn control(&self, body: &[u8]) -> (u16, String) {
+        let msg: serde_json::Value = match serde_json::from_slice(body) {
+            Ok(v) => v,
+            Err(e) => {
+                self.log(&format!("malformed control message: {e}"));
+                return (400, error_json(&format!("not JSON: {e}")));
+            }
+        };
+        let Some(id) = msg.get("session").and_then(|s| s.as_str()) else {
+            return (400, error_json("missing \"session\""));
+        };
+        let Some(controls) = self
+            .sessions
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(id)
+            .cloned()
+        else {
+            return (404, error_json("no such session (its stream ended?)"));
+        };
+        let mut c = controls.lock().unwrap_or_else(|e| e.into_inner());
+        match c.apply(&msg) {
+            Ok(()) => (200, r#"{"ok":true}"#.to_string()),
+            Err(e) => {
+                self.log(&format!("bad control message: {e}"));
+                (400, error_json(&e))
+            }
+        }
+    }
+
+    fn stream(&self, mut stream: TcpStream, query: &HashMap<String, String>) {
+        let spec = match SessionSpec::from_query(query, &self.config.default_agent) {
+            Ok(s) => s,
+            Err(e) => {
+                self.log(&format!("bad stream request: {e}"));
+                let _ = respond(&mut stream, 400, "application/json", &error_json(&e));
+                return;
+            }
+        };
+        let mut session = match session::Session::new(
+            &spec,
+            &self.players,
+            &self.config.preset,
+            self.config.humans_file.clone(),
+        ) {
+            Ok(s) => s,
+            Err(e) => {
+                let _ = respond(&mut stream, 400, "application/json", &error_json(&e));
+                return;
+            }
+        };
+        let head = "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-cache\r\nConnection: keep-alive\r\n\r\n";
+        if stream.write_all(head.as_bytes()).is_err() {
+            return;
+        }
+        // A stalled reader must not hold its thread forever.
+        let _ = stream.set_write_timeout(Some(Duration::from_secs(10)));
+        let controls = session.controls();
+        self.sessions
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(spec.session.clone(), controls);
+        self.log(&format!(
+            "session {} started ({})",
+            spec.session, spec.agent
+        ));
+        let reason = session.run(&mut stream);
+        self.sessions
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(&spec.session);
+        self.log(&format!("session {} ended: {reason}", spec.session));
+    }
+}
+
+/// A parsed request.
+struct Request {
+    method: String,
+    path: String,
+    query: HashMap<String, String>,
+    body: Vec<u8>,
+}
+
+fn error_json(message: &str) -> String {
+    serde_json::json!({ "error": message }).to_string()
+}
+
+fn respond(stream: &mut TcpStream, code: u16, kind: &str, body: &str) -> std::io::Result<()> {
+    let reason = match code {
+        200 => "OK",
+        400 => "Bad Request",
+        404 => "Not Found",
+        405 => "Method Not Allowed",
+        _ => "Error",
+    };
+    let head = format!(
+        "HTTP/1.1 {code} {reason}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    stream.write_all(head.as_bytes())?;
+    stream.write_all(body.as_bytes())?;
+    stream.flush()
+}
+
+/// Decodes `%xx` and `+` in a query component (a malformed escape is kept as is).
+fn percent_decode(s: &str) -> String {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok())
+            .and_then(|h| u8::from_str_radix(h, 16).ok());
+        match (bytes[i], hex) {
+            (b'+', _) => out.push(b' '),
+            (b'%', Some(b)) => {
+                out.push(b);
+                i += 2;
+            }
+            (b, _) => out.push(b),
+        }
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Parses `a=1&b=2`.
+pub fn parse_query(q: &str) -> HashMap<String, String> {
+    q.split('&')
+        .filter(|p| !p.is_empty())
+        .map(|p| match p.split_once('=') {
+            Some((k, v)) => (percent_decode(k), percent_decode(v)),
+            None => (percent_decode(p), String::new()),
+        })
+        .collect()
+}
+
+fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
+    let mut reader = BufReader::new(stream.try_clone().map_err(|e| e.to_string())?);
+    let mut head = Vec::new();
+    loop {
+        let mut line = Vec::new();
+        let n = (&mut reader)
+            .take((MAX_HEAD - head.len()) as u64 + 1)
+            .read_until(b'\n', &mut line)
+            .map_err(|e| e.to_string())?;
+        if n == 0 {
+            return Err("connection closed before the request ended".into());
+        }
+        head.extend_from_slice(&line);
+        if head.len() > MAX_HEAD {
+            return Err("request head too large".into());
+        }
+        if line == b"\r\n" || line == b"\n" {
+            break;
+        }
+    }
+    let head = String::from_utf8(head).map_err(|_| "request head is not UTF-8".to_string())?;
+    let mut lines = head.lines();
+    let first = lines.next().unwrap_or("");
+    let mut parts = first.split_whitespace();
+    let (method, target) = match (parts.next(), parts.next(), parts.next()) {
+        (Some(m), Some(t), Some(v)) if v.starts_with("HTTP/1.") => (m.to_string(), t),
+        _ => return Err(format!("malformed request line `{first}`")),
+    };
+    let mut length = 0usize;
+    for l in lines {
+        if let Some((k, v)) = l.split_once(':') {
+            if k.trim().eq_ignore_ascii_case("content-length") {
+                length = v
+                    .trim()
+                    .parse()
+                    .map_err(|_| "bad Content-Length".to_string())?;
+            }
+        }
+    }
+    if length > MAX_BODY {
+        return Err(format!(
+            "body of {length} bytes is over the {MAX_BODY}-byte limit"
+        ));
+    }
+    let mut body = vec![0; length];
+    reader
+        .read_exact(&mut body)
+        .map_err(|e| format!("body: {e}"))?;
+    let (path, query) = match target.split_once('?') {
+        Some((p, q)) => (p.to_string(), parse_query(q)),
+        None => (target.to_string(), HashMap::new()),
+    };
+    Ok(Request {
+        method,
+        path,
+        query,
+        body,
+    })
+}
