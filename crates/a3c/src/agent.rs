@@ -67,7 +67,7 @@ pub enum Policy {
     /// A feature MLP.
     Features(Mlp),
     /// A pixel CNN.
-    Pixels(PixelNet),
+    Pixels(Box<PixelNet>),
 }
 
 impl Policy {
@@ -75,7 +75,7 @@ impl Policy {
     pub fn load(path: &Path) -> Result<Policy, String> {
         Ok(match checkpoint::load(path)? {
             Loaded::Features(l, _) => Policy::Features(l.net),
-            Loaded::Pixels(l, _) => Policy::Pixels(l.net),
+            Loaded::Pixels(l, _) => Policy::Pixels(Box::new(l.net)),
         })
     }
 
@@ -83,7 +83,7 @@ impl Policy {
     pub fn agent(&self, sample: bool) -> Box<dyn Agent> {
         match self {
             Policy::Features(n) => Box::new(A3cAgent::new(n.clone(), ObsKind::Features, sample)),
-            Policy::Pixels(n) => Box::new(A3cAgent::new(n.clone(), ObsKind::Pixels, sample)),
+            Policy::Pixels(n) => Box::new(A3cAgent::new((**n).clone(), ObsKind::Pixels, sample)),
         }
     }
 }

@@ -48,7 +48,7 @@ pub enum Loaded {
     /// A feature MLP.
     Features(Learner<Mlp>, Meta),
     /// A pixel CNN.
-    Pixels(Learner<PixelNet>, Meta),
+    Pixels(Box<Learner<PixelNet>>, Meta),
 }
 
 impl Loaded {
@@ -243,7 +243,7 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
                 net,
                 state: meta.state.clone(),
             };
-            Ok(Loaded::Pixels(learner, meta))
+            Ok(Loaded::Pixels(Box::new(learner), meta))
         }
     }
 }

@@ -2,8 +2,9 @@
 //! is recorded as its action log and replayed here frame by frame: no frames are held while
 //! the bot plays, and a wall-clock-budget game can be drawn exactly as it happened.
 
-use flappy::render::render_rgb;
+use flappy::render::{RgbImage, render_rgb};
 use flappy::{Action, Env, Limits, Rules};
+use planner::record::Trajectory;
 use std::path::Path;
 
 /// How a GIF is drawn.
@@ -27,8 +28,45 @@ impl Default for GifOptions {
     }
 }
 
-/// Replays `actions` from `seed` and writes the frames to `path` (atomically). Returns the
-/// number of GIF frames.
+/// Draws a line segment into `img` (clipped), 2 px wide so it survives downscaling.
+pub fn draw_line(img: &mut RgbImage, from: (f64, f64), to: (f64, f64), rgb: [u8; 3]) {
+    let steps = ((to.0 - from.0).abs().max((to.1 - from.1).abs()).ceil() as usize).max(1);
+    for i in 0..=steps {
+        let f = i as f64 / steps as f64;
+        let (x, y) = (from.0 + (to.0 - from.0) * f, from.1 + (to.1 - from.1) * f);
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let (px, py) = (x.floor() as i64 + dx, y.floor() as i64 + dy);
+            if px >= 0 && py >= 0 && (px as usize) < img.width && (py as usize) < img.height {
+                let k = (py as usize * img.width + px as usize) * 3;
+                img.pixels[k..k + 3].copy_from_slice(&rgb);
+            }
+        }
+    }
+}
+
+/// Draws a decision's imagined plans from the bird at (x, y), `dx` px per future frame:
+/// survivors green, crashes red.
+pub fn draw_plans(img: &mut RgbImage, bird: (f64, f64), dx: f64, plans: &[Trajectory]) {
+    for p in plans {
+        let colour = if p.crashed {
+            [230, 60, 60]
+        } else {
+            [40, 200, 120]
+        };
+        let mut at = bird;
+        for (i, &y) in p.ys.iter().enumerate() {
+            let next = (bird.0 + (i + 1) as f64 * dx, f64::from(y));
+            draw_line(img, at, next, colour);
+            at = next;
+        }
+    }
+}
+
+/// Draws extra marks on frame `frame` (the state after that many steps) before encoding.
+pub type Overlay<'a> = &'a dyn Fn(usize, &Env, &mut RgbImage);
+
+/// Replays `actions` from `seed` and writes the frames to `path` (atomically), with an
+/// optional overlay. Returns the number of GIF frames.
 pub fn write_replay(
     rules: &Rules,
     seed: u64,
@@ -36,12 +74,31 @@ pub fn write_replay(
     path: &Path,
     options: GifOptions,
 ) -> Result<usize, String> {
+    write_replay_with(rules, seed, actions, path, options, None)
+}
+
+/// [`write_replay`] with an overlay.
+pub fn write_replay_with(
+    rules: &Rules,
+    seed: u64,
+    actions: &[Action],
+    path: &Path,
+    options: GifOptions,
+    overlay: Option<Overlay>,
+) -> Result<usize, String> {
     if options.every == 0 || options.downscale == 0 {
         return Err("GIF frame step and downscale must be at least 1".into());
     }
     let mut env = Env::new(rules.clone(), Limits::default());
     env.reset(seed);
-    let first = render_rgb(&env);
+    let draw = |frame: usize, env: &Env| {
+        let mut img = render_rgb(env);
+        if let Some(o) = overlay {
+            o(frame, env, &mut img);
+        }
+        img
+    };
+    let first = draw(0, &env);
     let (w, h) = (
         first.width / options.downscale,
         first.height / options.downscale,
@@ -72,7 +129,7 @@ pub fn write_replay(
         for (i, &a) in actions.iter().take(options.max_frames).enumerate() {
             let step = env.step(a);
             if (i + 1) % options.every == 0 || step.terminated || step.truncated {
-                add(&render_rgb(&env))?;
+                add(&draw(i + 1, &env))?;
                 count += 1;
             }
             if step.terminated || step.truncated {

@@ -47,6 +47,13 @@ pub struct Settings {
     pub a3c_model: PathBuf,
     /// Frames to train A3C for when its model is missing.
     pub a3c_frames: u64,
+    /// Human games recorded by `pbbot watch` (JSON lines); used in Fig. 3(c) when present.
+    #[serde(default = "default_humans")]
+    pub humans: PathBuf,
+}
+
+fn default_humans() -> PathBuf {
+    "results/humans.jsonl".into()
 }
 
 impl Settings {
@@ -62,6 +69,7 @@ impl Settings {
             prior: "models/prior-default.safetensors".into(),
             a3c_model: "models/a3c-features.safetensors".into(),
             a3c_frames: 120_000_000,
+            humans: default_humans(),
         }
     }
 

@@ -89,6 +89,18 @@ fn a3c_curve(path: &Path) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
+/// Scores of the human games in a `pbbot watch` results file (unreadable lines skipped).
+fn human_scores(path: &Path) -> Vec<f64> {
+    std::fs::read_to_string(path)
+        .map(|t| {
+            t.lines()
+                .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+                .filter_map(|v| v.get("score").and_then(|s| s.as_f64()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 fn machine() -> String {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
@@ -213,6 +225,11 @@ pub fn write_all(
     }
     bar("A3C (features, greedy)".into(), a3c);
     bars.push(("Humans (flappybird.io, quoted)".into(), HUMAN_AVERAGE, 0.0));
+    let ours = human_scores(&settings.humans);
+    if !ours.is_empty() {
+        let (m, ci) = crate::stats::mean_ci(&ours);
+        bars.push((format!("Humans (ours, n = {})", ours.len()), m, ci));
+    }
     let mut csv = String::from("label,mean,ci95\n");
     for (l, m, c) in &bars {
         let _ = writeln!(csv, "{l},{m:.4},{c:.4}");
@@ -323,9 +340,22 @@ fn report_text(
             Some(_) => "does not hold",
             None => "not run",
         };
+        let humans = human_scores(&settings.humans);
+        let ours = if humans.is_empty() {
+            format!(
+                "no human games recorded here yet (play with `pbbot watch --agent human`; they go to {})",
+                settings.humans.display()
+            )
+        } else {
+            let (m, ci) = crate::stats::mean_ci(&humans);
+            format!(
+                "our {} recorded human games: {m:.2} ± {ci:.2}",
+                humans.len()
+            )
+        };
         let _ = writeln!(
             r,
-            "| PB-CNN (ε = 1.5 ms) beats humans (flappybird.io average {HUMAN_AVERAGE}) | {mode} planner: {} — **{verdict}** (the human figure is quoted, not measured here) |",
+            "| PB-CNN (ε = 1.5 ms) beats humans (flappybird.io average {HUMAN_AVERAGE}) | {mode} planner: {} — **{verdict}** against the quoted figure; {ours} |",
             fmt(cnn)
         );
     }

@@ -83,6 +83,7 @@ fn tiny(dir: &Path) -> Settings {
         prior: root().join("models/prior-default.safetensors"),
         a3c_model: dir.join("a3c.safetensors"),
         a3c_frames: 3_000,
+        humans: dir.join("humans.jsonl"),
     }
 }
 

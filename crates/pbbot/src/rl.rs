@@ -187,7 +187,7 @@ pub fn train_a3c(a: TrainA3cArgs) -> Result<()> {
     );
     let state = match (a.config.obs, loaded) {
         (_, Some(Loaded::Features(l, _))) => run(&a, &rules, l, checkpoint::save_features)?,
-        (_, Some(Loaded::Pixels(l, _))) => run(&a, &rules, l, checkpoint::save_pixels)?,
+        (_, Some(Loaded::Pixels(l, _))) => run(&a, &rules, *l, checkpoint::save_pixels)?,
         (ObsKind::Features, None) => {
             let net = Mlp::new(
                 obs_len(ObsKind::Features),

@@ -449,7 +449,7 @@ fn train_a3c_writes_model_and_curve_resumes_and_evaluates() {
     let frames = meta["state"]["frames"].as_u64().unwrap();
     assert!((10_000..10_100).contains(&frames), "{frames}");
     let curve2 = std::fs::read_to_string(dir.join("a.curve.csv")).unwrap();
-    assert!(curve2.starts_with(&curve[..curve.len() - 1].rsplit_once('\n').unwrap().0));
+    assert!(curve2.starts_with(curve[..curve.len() - 1].rsplit_once('\n').unwrap().0));
     assert!(curve2.lines().count() > curve.lines().count());
     // Nothing left to do, another kind of network, or a bad flag: one-line errors.
     fails_with(

@@ -332,7 +332,7 @@ impl Session {
                         .map(|p| json!({
                             "first": p.first_action,
                             "crashed": p.crashed,
-                            "ys": p.ys.iter().map(|y| (y * 10.0).round() / 10.0).collect::<Vec<_>>(),
+                            "ys": p.ys.iter().map(|&y| (f64::from(y) * 10.0).round() / 10.0).collect::<Vec<_>>(),
                         }))
                         .collect::<Vec<_>>()
                 );
@@ -424,6 +424,7 @@ impl Session {
         let mut next = Instant::now();
         let mut last_sent = Instant::now();
         let mut over_since: Option<Instant> = None;
+        let mut was_paused = false;
         let send = |out: &mut dyn Write, v: &Value| -> std::io::Result<()> {
             out.write_all(format!("data: {v}\n\n").as_bytes())?;
             out.flush()
@@ -464,6 +465,12 @@ impl Session {
                         last_sent = Instant::now();
                     }
                     continue;
+                }
+            }
+            if c.paused != was_paused {
+                was_paused = c.paused;
+                if send(out, &json!({"type": "status", "paused": c.paused})).is_err() {
+                    return "client closed".into();
                 }
             }
             if c.paused && c.steps == 0 {
