@@ -160,14 +160,49 @@ pub struct Schedule {
     pub checkpoint_every: u64,
 }
 
+/// Learning-curve bookkeeping, kept under the learner's lock so each row is taken by the
+/// update that crosses its frame boundary (rows do not depend on when the watcher looks).
+#[derive(Default)]
+struct Book {
+    /// Loss terms since the last row.
+    losses: LossTerms,
+    /// Rows not yet handed to the hooks.
+    rows: Vec<CurvePoint>,
+    /// Frames of the next row.
+    next_row: u64,
+    /// Frames of the last row taken.
+    last_row: u64,
+}
+
 /// Everything the workers share.
 struct Shared<N: Network> {
-    learner: Mutex<Learner<N>>,
-    /// Loss terms since the last curve row.
-    losses: Mutex<LossTerms>,
+    learner: Mutex<(Learner<N>, Book)>,
     frames: AtomicU64,
     stop: AtomicBool,
     finished: AtomicUsize,
+    log_every: u64,
+    started: Instant,
+    start_wall: f64,
+}
+
+impl Book {
+    /// Takes a row of `state` now.
+    fn take_row(&mut self, state: &TrainState, config: &Config, wall_s: f64) -> CurvePoint {
+        let terms = std::mem::take(&mut self.losses);
+        let per = |x: f64| x / terms.steps.max(1) as f64;
+        self.last_row = state.frames;
+        CurvePoint {
+            frames: state.frames,
+            wall_s,
+            episodes: state.episodes,
+            mean_score_100: state.recent_mean().unwrap_or(f64::NAN),
+            best_score: state.best_score,
+            policy_loss: per(terms.policy),
+            value_loss: per(terms.value),
+            entropy: per(terms.entropy),
+            learning_rate: learning_rate(config, state.frames),
+        }
+    }
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -277,7 +312,7 @@ fn worker<N: Network>(shared: &Shared<N>, rules: &Rules, config: &Config, index:
     while !shared.stop.load(Ordering::Relaxed)
         && shared.frames.load(Ordering::Relaxed) < config.frames
     {
-        let local = lock(&shared.learner).net.clone();
+        let local = lock(&shared.learner).0.net.clone();
         batch.clear();
         rewards.clear();
         let mut ended = None;
@@ -303,7 +338,7 @@ fn worker<N: Network>(shared: &Shared<N>, rules: &Rules, config: &Config, index:
         let steps = batch.len() as u64;
         {
             let mut guard = lock(&shared.learner);
-            let learner = &mut *guard;
+            let (learner, book) = &mut *guard;
             let lr = learning_rate(config, learner.state.frames);
             learner.net.apply(&mut learner.optimizer, grads, lr);
             let state = &mut learner.state;
@@ -318,13 +353,16 @@ fn worker<N: Network>(shared: &Shared<N>, rules: &Rules, config: &Config, index:
                 state.recent_scores.push(score);
             }
             shared.frames.store(state.frames, Ordering::Relaxed);
-        }
-        {
-            let mut l = lock(&shared.losses);
-            l.policy += terms.policy;
-            l.value += terms.value;
-            l.entropy += terms.entropy;
-            l.steps += terms.steps;
+            book.losses.policy += terms.policy;
+            book.losses.value += terms.value;
+            book.losses.entropy += terms.entropy;
+            book.losses.steps += terms.steps;
+            if state.frames >= book.next_row {
+                let wall = shared.start_wall + shared.started.elapsed().as_secs_f64();
+                let row = book.take_row(state, config, wall);
+                book.rows.push(row);
+                book.next_row = (state.frames / shared.log_every + 1) * shared.log_every;
+            }
         }
         if ended.is_some() {
             env.reset();
@@ -346,18 +384,24 @@ pub fn train<N: Network>(
     let workers = config.worker_count();
     let start_frames = learner.state.frames;
     let start_wall = learner.state.wall_s;
-    let shared = Shared {
-        frames: AtomicU64::new(start_frames),
-        learner: Mutex::new(learner),
-        losses: Mutex::new(LossTerms::default()),
-        stop: AtomicBool::new(false),
-        finished: AtomicUsize::new(0),
-    };
     let log_every = schedule.log_every.max(1);
     let checkpoint_every = schedule.checkpoint_every.max(1);
-    let mut next_row = (start_frames / log_every + 1) * log_every;
-    let mut next_checkpoint = (start_frames / checkpoint_every + 1) * checkpoint_every;
+    let book = Book {
+        next_row: (start_frames / log_every + 1) * log_every,
+        last_row: start_frames,
+        ..Book::default()
+    };
     let started = Instant::now();
+    let shared = Shared {
+        frames: AtomicU64::new(start_frames),
+        learner: Mutex::new((learner, book)),
+        stop: AtomicBool::new(false),
+        finished: AtomicUsize::new(0),
+        log_every,
+        started,
+        start_wall,
+    };
+    let mut next_checkpoint = (start_frames / checkpoint_every + 1) * checkpoint_every;
     let mut error = None;
     std::thread::scope(|scope| {
         for w in 0..workers {
@@ -371,28 +415,25 @@ pub fn train<N: Network>(
             let done = shared.finished.load(Ordering::Acquire) == workers;
             std::thread::sleep(Duration::from_millis(if done { 0 } else { 100 }));
             let elapsed = started.elapsed().as_secs_f64();
-            let mut state = lock(&shared.learner).state.clone();
+            let (mut state, rows) = {
+                let mut guard = lock(&shared.learner);
+                let (learner, book) = &mut *guard;
+                let mut rows = std::mem::take(&mut book.rows);
+                // The last stretch, if it did not end on a row boundary.
+                if done && learner.state.frames > book.last_row {
+                    let wall = start_wall + started.elapsed().as_secs_f64();
+                    rows.push(book.take_row(&learner.state, config, wall));
+                }
+                (learner.state.clone(), rows)
+            };
             state.wall_s = start_wall + elapsed;
             let fps = (state.frames - start_frames) as f64 / elapsed.max(1e-9);
             hooks.tick(&state, fps);
-            if state.frames >= next_row || done {
-                let terms = std::mem::take(&mut *lock(&shared.losses));
-                let per = |x: f64| x / terms.steps.max(1) as f64;
-                hooks.row(&CurvePoint {
-                    frames: state.frames,
-                    wall_s: state.wall_s,
-                    episodes: state.episodes,
-                    mean_score_100: state.recent_mean().unwrap_or(f64::NAN),
-                    best_score: state.best_score,
-                    policy_loss: per(terms.policy),
-                    value_loss: per(terms.value),
-                    entropy: per(terms.entropy),
-                    learning_rate: learning_rate(config, state.frames),
-                });
-                next_row = (state.frames / log_every + 1) * log_every;
+            for row in &rows {
+                hooks.row(row);
             }
             if state.frames >= next_checkpoint || done {
-                let mut snapshot = lock(&shared.learner).clone();
+                let mut snapshot = lock(&shared.learner).0.clone();
                 snapshot.state.wall_s = start_wall + started.elapsed().as_secs_f64();
                 if let Err(e) = hooks.checkpoint(&snapshot) {
                     error = Some(e);
@@ -408,7 +449,7 @@ pub fn train<N: Network>(
     if let Some(e) = error {
         return Err(e);
     }
-    let mut learner = shared
+    let (mut learner, _) = shared
         .learner
         .into_inner()
         .unwrap_or_else(|e| e.into_inner());

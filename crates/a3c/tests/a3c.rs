@@ -310,3 +310,45 @@ fn pixel_gradients_move_the_policy_the_right_way() {
     let after = flap_probability(&net, &obs);
     assert!(after > before, "{before} → {after}");
 }
+
+#[test]
+fn curve_rows_fall_on_their_frame_boundaries_whatever_the_timing() {
+    struct Rows(Vec<a3c::train::CurvePoint>);
+    impl a3c::train::Hooks<Mlp> for Rows {
+        fn row(&mut self, p: &a3c::train::CurvePoint) {
+            self.0.push(p.clone());
+        }
+    }
+    let config = tiny_config(1, 4);
+    let net = Mlp::new(
+        FEATURES_LEN,
+        config.hidden,
+        config.initial_flap_prob,
+        config.seed,
+    );
+    let mut rows = Rows(Vec::new());
+    let schedule = Schedule {
+        log_every: 5_000,
+        checkpoint_every: 100_000,
+    };
+    let l = train(
+        Learner::new(net, &config),
+        &Preset::Dqn.rules(),
+        &config,
+        schedule,
+        &mut rows,
+    )
+    .unwrap();
+    let frames: Vec<u64> = rows.0.iter().map(|r| r.frames).collect();
+    assert!(frames.len() == 4 || frames.len() == 5, "{frames:?}");
+    for (k, f) in frames.iter().take(4).enumerate() {
+        let boundary = 5_000 * (k as u64 + 1);
+        assert!(*f >= boundary && *f < boundary + 20, "{frames:?}");
+    }
+    assert_eq!(*frames.last().unwrap(), l.state.frames);
+    assert!(
+        rows.0
+            .iter()
+            .all(|r| r.entropy > 0.0 && r.value_loss >= 0.0)
+    );
+}
