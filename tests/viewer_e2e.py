@@ -80,13 +80,19 @@ def main():
             f.write(png)
         assert before != after, "the canvas did not change"
         assert frame_before != frame_after, f"frame counter stuck: {frame_after!r}"
-        # Wait for the game to end (the bird falls) and check the result line was written.
-        end = time.time() + 30
-        while time.time() < end and not os.path.exists(humans):
+        # Wait for a game with our flaps to end and be recorded. (On a slow machine the first
+        # game can end before the keys arrive; then the first press starts the next game.)
+        def flapped_games():
+            if not os.path.exists(humans):
+                return []
+            games = [json.loads(l) for l in open(humans) if l.strip()]
+            return [g for g in games if "1" in g["actions"]]
+        end = time.time() + 40
+        while time.time() < end and not flapped_games():
             time.sleep(0.3)
         assert os.path.exists(humans), "no human result recorded"
-        line = json.loads(open(humans).readline())
-        assert "1" in line["actions"], "the key presses did not reach the game"
+        assert flapped_games(), "the key presses did not reach the game"
+        line = flapped_games()[0]
         # Switch to a bot and check its thinking is shown: plans sampled and α in the panel.
         js("const a = document.getElementById('agent'); a.value = a.options[0].value; "
            "document.getElementById('restart').click(); return 1;")
