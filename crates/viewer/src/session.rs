@@ -183,6 +183,18 @@ impl Controls {
     }
 }
 
+/// Waits a moment while nothing is played; once a second sends an SSE comment line, which
+/// keeps proxies happy and notices closed tabs.
+fn idle(out: &mut dyn Write, last_sent: &mut Instant, what: &str) -> std::io::Result<()> {
+    std::thread::sleep(Duration::from_millis(30));
+    if last_sent.elapsed() > Duration::from_secs(1) {
+        out.write_all(format!(": {what}\n\n").as_bytes())?;
+        out.flush()?;
+        *last_sent = Instant::now();
+    }
+    Ok(())
+}
+
 enum Player {
     Planner(Box<PbAgent>),
     Other(Box<dyn Agent>),
@@ -452,17 +464,8 @@ impl Session {
                     over_since = None;
                     next = Instant::now();
                 } else {
-                    std::thread::sleep(Duration::from_millis(30));
-                    if last_sent.elapsed() > Duration::from_secs(1) {
-                        // A comment line: keeps proxies happy and notices closed tabs.
-                        if out
-                            .write_all(b": waiting\n\n")
-                            .and_then(|_| out.flush())
-                            .is_err()
-                        {
-                            return "client closed".into();
-                        }
-                        last_sent = Instant::now();
+                    if idle(out, &mut last_sent, "waiting").is_err() {
+                        return "client closed".into();
                     }
                     continue;
                 }
@@ -474,16 +477,8 @@ impl Session {
                 }
             }
             if c.paused && c.steps == 0 {
-                std::thread::sleep(Duration::from_millis(30));
-                if last_sent.elapsed() > Duration::from_secs(1) {
-                    if out
-                        .write_all(b": paused\n\n")
-                        .and_then(|_| out.flush())
-                        .is_err()
-                    {
-                        return "client closed".into();
-                    }
-                    last_sent = Instant::now();
+                if idle(out, &mut last_sent, "paused").is_err() {
+                    return "client closed".into();
                 }
                 next = Instant::now();
                 continue;
