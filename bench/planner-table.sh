@@ -43,9 +43,9 @@ for row in ${rows[*]}; do
       run abl-improved-idle-fallback --mode improved --fallback idle $a
       run abl-improved-raw-alpha --mode improved --alpha-update raw $a
       run abl-improved-count --mode improved --decision count $a
-      run abl-improved-no-warm --mode improved --warm-start false $a
+      run abl-improved-no-carry --mode improved --carry 0 $a
       run abl-improved-c20 --mode improved --horizon 20 $a
-      run abl-improved-c20-no-warm --mode improved --horizon 20 --warm-start false $a
+      run abl-improved-c20-no-carry --mode improved --horizon 20 --carry 0 $a
       run abl-improved --mode improved $a ;;
   esac
 done

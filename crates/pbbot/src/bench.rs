@@ -82,7 +82,7 @@ fn render_frames(n: u64) -> u64 {
 }
 
 /// A mid-game decision context: the observer has watched some play, pipes are on screen.
-fn planning_world(cap: usize) -> FlappySim {
+fn planning_world(opts: &Options) -> FlappySim {
     let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
     let (mut obs, _) = env.reset(5);
     let mut o = Observer::new();
@@ -92,7 +92,7 @@ fn planning_world(cap: usize) -> FlappySim {
         obs = env.step(a).obs;
         o.observe(a.index(), &obs);
     }
-    FlappySim::new(o.model(), &obs, o.velocity(), cap)
+    FlappySim::new(o.model(), &obs, o.velocity(), opts)
 }
 
 fn rollout_steps(sim: &FlappySim, samples: u64, seed: u64) -> u64 {
@@ -110,7 +110,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let scaled = |n: f64| ((n * a.scale) as u64).max(1);
     let env_steps_per_s = rate(a.repeats, || env_steps(scaled(2e6)));
     let render80_frames_per_s = rate(a.repeats, || render_frames(scaled(5e4)));
-    let sim = planning_world(Options::improved().horizon_cap);
+    let sim = planning_world(&Options::improved());
     let rollout_steps_per_s = rate(a.repeats, || rollout_steps(&sim, scaled(2e4), 1));
     let cores = rayon::current_num_threads();
     let rollout_steps_per_s_all_cores = rate(a.repeats, || {

@@ -8,7 +8,7 @@ use flappy::arena::{play_game, play_games};
 use flappy::{Limits, Preset, Rules};
 use indicatif::{ProgressBar, ProgressStyle};
 use planner::agent::{PbAgent, Prior, UniformPrior};
-use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Mode, Options};
+use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, Mode, Options, UnseenPipes};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -136,45 +136,42 @@ pub struct AgentArgs {
     pub alpha0: f64,
     /// Override: α update rule.
     #[arg(long, value_enum)]
-    pub alpha_update: Option<AlphaUpdateArg>,
+    pub alpha_update: Option<AlphaUpdate>,
     /// Override: decision rule.
     #[arg(long, value_enum)]
-    pub decision: Option<DecisionArg>,
-    /// Override: fallback when no plan survives.
+    pub decision: Option<DecisionRule>,
+    /// Override: fallback when no plan survives (count, rate and longest rules).
     #[arg(long, value_enum)]
-    pub fallback: Option<FallbackArg>,
+    pub fallback: Option<Fallback>,
+    /// Override: K of the quantile rule (H* is the horizon at least K plans reached).
+    #[arg(long)]
+    pub quantile: Option<usize>,
     /// Override: common random numbers across first actions (true/false).
     #[arg(long)]
     pub paired: Option<bool>,
-    /// Override: warm start from the previous decision's best plan (true/false).
+    /// Override: plans carried over from the previous decision (0 = none).
     #[arg(long)]
-    pub warm_start: Option<bool>,
+    pub carry: Option<usize>,
+    /// Override: impulses imagined as one Gaussian draw per step (sampled) or at their mean
+    /// with a clearance margin (mean).
+    #[arg(long, value_enum)]
+    pub impulses: Option<Impulses>,
+    /// Override: z of the clearance margin (z · the fitted noise's spread over a flap's rise).
+    #[arg(long)]
+    pub clearance: Option<f64>,
+    /// Override: pipes not yet on screen drawn per rollout from the gaps seen (draw) or as the
+    /// span of every gap seen (span).
+    #[arg(long, value_enum)]
+    pub unseen: Option<UnseenPipes>,
+    /// Override: fraction of samples that refine the best plans so far (0..1).
+    #[arg(long)]
+    pub refine: Option<f64>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
     /// Spread each round's samples over all cores.
     #[arg(long)]
     pub parallel_samples: bool,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum AlphaUpdateArg {
-    Raw,
-    Normalized,
-    Frozen,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum DecisionArg {
-    Count,
-    Rate,
-    Longest,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum FallbackArg {
-    Idle,
-    Longest,
 }
 
 impl AgentArgs {
@@ -227,31 +224,33 @@ impl AgentArgs {
         if o.horizon_cap > 10_000 {
             bail!("--horizon-cap must be at most 10000 frames");
         }
-        if let Some(a) = self.alpha_update {
-            o.alpha_update = match a {
-                AlphaUpdateArg::Raw => AlphaUpdate::Raw,
-                AlphaUpdateArg::Normalized => AlphaUpdate::Normalized,
-                AlphaUpdateArg::Frozen => AlphaUpdate::Frozen,
-            };
+        o.alpha_update = self.alpha_update.unwrap_or(o.alpha_update);
+        o.decision = self.decision.unwrap_or(o.decision);
+        o.fallback = self.fallback.unwrap_or(o.fallback);
+        o.paired_first_action = self.paired.unwrap_or(o.paired_first_action);
+        o.carry = self.carry.unwrap_or(o.carry);
+        o.impulses = self.impulses.unwrap_or(o.impulses);
+        o.unseen = self.unseen.unwrap_or(o.unseen);
+        if let Some(r) = self.refine {
+            if !(0.0..=1.0).contains(&r) {
+                bail!("--refine must be a fraction in [0, 1], got {r}");
+            }
+            o.refine = r;
         }
-        if let Some(d) = self.decision {
-            o.decision = match d {
-                DecisionArg::Count => DecisionRule::Count,
-                DecisionArg::Rate => DecisionRule::Rate,
-                DecisionArg::Longest => DecisionRule::Longest,
-            };
+        if let Some(k) = self.quantile {
+            if k == 0 {
+                bail!("--quantile must be at least 1");
+            }
+            o.quantile = k;
         }
-        if let Some(f) = self.fallback {
-            o.fallback = match f {
-                FallbackArg::Idle => Fallback::Idle,
-                FallbackArg::Longest => Fallback::Longest,
-            };
+        if let Some(z) = self.clearance {
+            if !(z.is_finite() && (0.0..=10.0).contains(&z)) {
+                bail!("--clearance must be a number in [0, 10], got {z}");
+            }
+            o.clearance = z;
         }
-        if let Some(p) = self.paired {
-            o.paired_first_action = p;
-        }
-        if let Some(w) = self.warm_start {
-            o.warm_start = w;
+        if o.carry > 64 {
+            bail!("--carry must be at most 64 plans");
         }
         if let Some(r) = self.round {
             if r == 0 {
@@ -575,8 +574,13 @@ impl AgentArgs {
             alpha_update: None,
             decision: None,
             fallback: None,
+            quantile: None,
             paired: None,
-            warm_start: None,
+            carry: None,
+            impulses: None,
+            clearance: None,
+            unseen: None,
+            refine: None,
             round: None,
             parallel_samples: false,
         }

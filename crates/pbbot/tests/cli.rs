@@ -65,8 +65,8 @@ fn eval_json_has_the_documented_fields() {
         assert!(g["frames"].as_u64().unwrap() > 0);
         assert!(g["score"].as_u64().unwrap() <= 3);
     }
-    // improved mode with a paired sample budget: 2 plans per sampled θ, plus the warm-start
-    // plan on decisions that have one
+    // improved mode with a paired sample budget: 2 plans per sample, plus the carried plan
+    // on decisions that have one
     let per = v["mean_samples_per_decision"].as_f64().unwrap();
     assert!((64.0..=65.0).contains(&per), "{per}");
     // Same seed, same games.

@@ -432,7 +432,9 @@ impl Observer {
             .count();
         m.max_fall = (at_cap >= 2).then_some(top_speed);
         m.fastest_fall = top_speed.max(0.0);
-        let below_cap = move |t: &&Transition| m.max_fall.is_none_or(|cap| t.u < cap - 1e-9);
+        // A move at the fastest speed seen may have been capped (a partial increment), known
+        // cap or not: leave it out of gravity.
+        let below_cap = move |t: &&Transition| t.u < top_speed - 1e-9;
         let g = Estimate::from_samples(idle().filter(below_cap).map(|t| t.u - t.u_prev));
         match g {
             Some(g) if g.n >= MIN_IDLE => {

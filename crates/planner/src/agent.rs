@@ -52,8 +52,9 @@ pub struct PbAgent {
     seed: u64,
     frame: u64,
     last_action: Option<usize>,
-    /// The previous decision's best plan (its first action is the one taken).
-    plan: Vec<u8>,
+    /// The previous decision's best plans that began with the action taken, shifted to start
+    /// at the next frame.
+    carried: Vec<Vec<u8>>,
     stats: AgentStats,
     sink: Option<DecisionSink>,
     /// Rollouts per decision whose trajectories are kept for viewers (0: none).
@@ -76,7 +77,7 @@ impl PbAgent {
             seed: 0,
             frame: 0,
             last_action: None,
-            plan: Vec::new(),
+            carried: Vec::new(),
             stats: AgentStats::default(),
             sink: None,
             record_plans: 0,
@@ -127,7 +128,7 @@ impl Agent for PbAgent {
         self.seed = seed;
         self.frame = 0;
         self.last_action = None;
-        self.plan.clear();
+        self.carried.clear();
         self.stats = AgentStats::default();
         self.observer.new_game(first);
     }
@@ -144,17 +145,30 @@ impl Agent for PbAgent {
             self.observer.model(),
             obs,
             self.observer.velocity(),
-            self.options.horizon_cap,
+            &self.options,
         );
         let seed = splitmix64(self.seed ^ splitmix64(self.frame));
-        let warm = self.plan.get(1..).unwrap_or(&[]);
         let decision = if self.record_plans > 0 {
             let recorder = Recorder::new(&sim, self.record_plans, |s| s.y);
-            let d = decide(&recorder, &alpha, self.budget, &self.options, seed, warm);
+            let d = decide(
+                &recorder,
+                &alpha,
+                self.budget,
+                &self.options,
+                seed,
+                &self.carried,
+            );
             self.plans = recorder.into_trajectories();
             d
         } else {
-            decide(&sim, &alpha, self.budget, &self.options, seed, warm)
+            decide(
+                &sim,
+                &alpha,
+                self.budget,
+                &self.options,
+                seed,
+                &self.carried,
+            )
         };
         self.stats.decisions += 1;
         self.stats.decision_ns += decision.elapsed_ns;
@@ -169,11 +183,15 @@ impl Agent for PbAgent {
         if self.record_plans > 0 {
             self.last = Some(decision.clone());
         }
-        // Keep the best plan only if it starts with what we do now.
-        self.plan.clear();
-        if decision.plan.first() == Some(&(decision.action as u8)) {
-            self.plan.extend_from_slice(&decision.plan);
-        }
+        // The kept plans begin with what we do now; the next decision starts one frame on.
+        self.carried.clear();
+        self.carried.extend(
+            decision
+                .kept
+                .iter()
+                .filter(|p| p.len() > 1)
+                .map(|p| p[1..].to_vec()),
+        );
         Action::from_index(decision.action)
     }
 

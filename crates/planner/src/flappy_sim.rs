@@ -2,18 +2,22 @@
 //!
 //! Pipes do not depend on the bird, so one decision precomputes, for every future frame t,
 //! the band of y the bird's top edge may occupy (from the visible pipes and the ground).
-//! Pipes not on screen yet are imagined per rollout: each draws their gap tops from the
-//! empirical distribution of gaps seen so far. A rollout step is then a velocity update, a
-//! move and two comparisons.
+//! Pipes not on screen yet are imagined per rollout: each draws its gap top from the
+//! empirical distribution of gaps seen so far, lazily, when a plan first reaches it (most
+//! plans end before). A rollout step is then a velocity update, a move and two comparisons.
+//!
+//! The noise of the fitted model enters in one of two ways ([`Impulses`]): a Gaussian draw
+//! per step, or, by default, the mean impulse with every obstacle widened by a clearance
+//! margin of z times the spread that noise gives the bird's height over one flap's rise.
 
-use crate::Simulator;
 use crate::sampling::{FastRng, gaussian};
-use flappy::Observation;
+use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};
+use flappy::{Observation, splitmix64};
 use physics::{EffectKind, FittedModel};
 use rand::Rng;
 
 /// Most imagined (off-screen) pipes one rollout can reach.
-pub const MAX_UNSEEN: usize = 6;
+pub const MAX_UNSEEN: usize = 64;
 
 /// A rollout's state.
 #[derive(Clone, Copy, Debug)]
@@ -22,12 +26,19 @@ pub struct BirdState {
     pub y: f64,
     /// Velocity (down positive).
     pub v: f64,
-    /// Gap tops drawn for the pipes not yet seen.
-    unseen_gap_top: [f64; MAX_UNSEEN],
+    /// The rollout's key to its imagined pipes: unseen pipe j has gap top
+    /// `support[hash(key, j) % len]`, so paired rollouts meet the same pipes.
+    key: u64,
+    /// The imagined pipe last met, and its gap top.
+    slot: i64,
+    top: f64,
+    /// Frames since the plan's last flap (or since now).
+    since_flap: usize,
 }
 
 /// The constraint at one future step: collide if y < lo or y > hi, or, when an imagined pipe
-/// overlaps the bird then (`unseen >= 0`), if y leaves that pipe's gap.
+/// overlaps the bird then (`unseen >= 0`), if y leaves that pipe's gap; within the clearance
+/// margin of either, the bird is close.
 #[derive(Clone, Copy, Debug)]
 struct Band {
     lo: f64,
@@ -42,7 +53,8 @@ pub struct FlappySim {
     v0: f64,
     /// What the bird may touch at each future step (index t), in one flat array.
     bands: Vec<Band>,
-    unseen_count: usize,
+    /// Clearance margin by frames since the last flap (the last entry holds beyond).
+    margins: Vec<f64>,
     gap_support: Vec<f64>,
     gap_span: f64,
     idle_mean: f64,
@@ -54,16 +66,43 @@ pub struct FlappySim {
     ceiling_clamp: bool,
 }
 
+/// The spread (sd, px) the fitted noise gives the bird's height `t` frames after the last
+/// flap: the flap's own spread carried for t frames, plus gravity's random walk integrated
+/// twice.
+fn height_spread(model: &FittedModel, t: f64) -> f64 {
+    let flap = model.flap.gamma.std * t;
+    let gravity = model.idle.gamma.std * (t * t * t / 3.0).sqrt();
+    (flap * flap + gravity * gravity).sqrt()
+}
+
+/// The clearance margin for a bird that last flapped `i` frames ago (index i): z ·
+/// spread(i), at most a quarter of the room in a gap. The plan re-decides every frame and a
+/// flap is its correction, so what it cannot correct is the spread since its last flap.
+fn clearance_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
+    let measured = !model
+        .defaults_in_use
+        .iter()
+        .any(|d| *d == "gravity" || *d == "flap");
+    if z <= 0.0 || !measured {
+        // Defaults have made-up spreads: no margin until the noise is measured.
+        return vec![0.0; n];
+    }
+    let room = (model.gap_size - model.bird_size.1).max(0.0);
+    (0..n)
+        .map(|i| (z * height_spread(model, i as f64)).min(room / 4.0))
+        .collect()
+}
+
 impl FlappySim {
     /// The world seen in `obs`, with the bird moving at `velocity`, as the fitted `model`
-    /// predicts it for the next `horizon_cap` frames.
-    pub fn new(
-        model: &FittedModel,
-        obs: &Observation,
-        velocity: f64,
-        horizon_cap: usize,
-    ) -> FlappySim {
-        let n = horizon_cap + 1;
+    /// predicts it for the next `opts.horizon_cap` frames, imagining impulses and clearance
+    /// as `opts` says.
+    pub fn new(model: &FittedModel, obs: &Observation, velocity: f64, opts: &Options) -> FlappySim {
+        let n = opts.horizon_cap.max(1) + 1;
+        let margins = match opts.impulses {
+            Impulses::Mean => clearance_margins(model, opts.clearance, n),
+            Impulses::Sampled => vec![0.0; n],
+        };
         let (bird_w, bird_h) = (obs.bird.w, obs.bird.h);
         let bird_x = obs.bird.x;
         // The replicas end the game when the bird's bottom is within 1 px of the ground.
@@ -72,7 +111,7 @@ impl FlappySim {
             Band {
                 lo: f64::NEG_INFINITY,
                 hi: ground_hi,
-                unseen: -1
+                unseen: -1,
             };
             n
         ];
@@ -96,35 +135,43 @@ impl FlappySim {
             .last()
             .map_or(obs.screen_width, |p| p.x)
             .max(obs.screen_width - spacing);
-        let mut unseen_count = 0;
+        let gap_support = model.gap_top_support();
+        let gap_span = model.gap_size - bird_h;
+        let lowest = gap_support.iter().copied().fold(f64::INFINITY, f64::min);
+        let highest = gap_support
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
         for j in 0..MAX_UNSEEN {
             let x0 = last_x + (j + 1) as f64 * spacing;
-            let mut used = false;
             for (t, band) in bands.iter_mut().enumerate().skip(1) {
                 if overlaps(x0, t) {
-                    band.unseen = j as i64;
-                    used = true;
+                    match opts.unseen {
+                        UnseenPipes::Draw => band.unseen = j as i64,
+                        UnseenPipes::Span => {
+                            band.lo = band.lo.max(lowest);
+                            band.hi = band.hi.min(highest + gap_span);
+                        }
+                    }
                 }
             }
-            if used {
-                unseen_count = j + 1;
-            }
         }
+        let noisy = opts.impulses == Impulses::Sampled;
         FlappySim {
             y0: obs.bird.y,
             v0: velocity,
             bands,
-            unseen_count,
-            gap_support: model.gap_top_support(),
-            gap_span: model.gap_size - bird_h,
+            margins,
+            gap_support,
+            gap_span,
             idle_mean: model.idle.gamma.mean,
-            idle_std: model.idle.gamma.std,
+            idle_std: if noisy { model.idle.gamma.std } else { 0.0 },
             max_fall: model
                 .max_fall
                 .unwrap_or(model.fastest_fall.max(velocity).max(model.idle.gamma.mean)),
             flap_sets: model.flap.kind == EffectKind::Set,
             flap_mean: model.flap.gamma.mean,
-            flap_std: model.flap.gamma.std,
+            flap_std: if noisy { model.flap.gamma.std } else { 0.0 },
             ceiling_clamp: model.ceiling_clamp,
         }
     }
@@ -132,6 +179,17 @@ impl FlappySim {
     /// Longest horizon this world was prepared for.
     pub fn horizon_cap(&self) -> usize {
         self.bands.len() - 1
+    }
+
+    /// The clearance margin (px) kept from obstacles by a bird that last flapped `frames` ago.
+    pub fn margin(&self, frames: usize) -> f64 {
+        self.margins[frames.min(self.margins.len() - 1)]
+    }
+
+    #[cold]
+    fn imagine_gap(&self, key: u64, slot: i64) -> f64 {
+        let m = self.gap_support.len() as u64;
+        self.gap_support[(splitmix64(key ^ slot as u64) % m) as usize]
     }
 }
 
@@ -142,26 +200,27 @@ impl Simulator for FlappySim {
         2
     }
 
+    #[inline(always)]
     fn start(&self, rng: &mut FastRng) -> BirdState {
-        let mut unseen_gap_top = [0.0; MAX_UNSEEN];
-        let m = self.gap_support.len() as u64;
-        for g in unseen_gap_top.iter_mut().take(self.unseen_count) {
-            *g = self.gap_support[(rng.next_u64() % m) as usize];
-        }
         BirdState {
             y: self.y0,
             v: self.v0,
-            unseen_gap_top,
+            key: rng.next_u64(),
+            slot: -1,
+            top: 0.0,
+            since_flap: 0,
         }
     }
 
     #[inline(always)]
-    fn step(&self, s: &mut BirdState, t: usize, action: usize, rng: &mut FastRng) -> bool {
+    fn step(&self, s: &mut BirdState, t: usize, action: usize, rng: &mut FastRng) -> Contact {
         if action == 0 {
             s.v = (s.v + gaussian(rng, self.idle_mean, self.idle_std)).min(self.max_fall);
+            s.since_flap += 1;
         } else {
             let gamma = gaussian(rng, self.flap_mean, self.flap_std);
             s.v = if self.flap_sets { gamma } else { s.v + gamma };
+            s.since_flap = 1;
         }
         s.y += s.v;
         if self.ceiling_clamp && s.y < 0.0 {
@@ -169,14 +228,20 @@ impl Simulator for FlappySim {
         }
         // Past the prepared horizon the last band holds (the planner never goes there).
         let band = self.bands[t.min(self.bands.len() - 1)];
-        if s.y < band.lo || s.y > band.hi {
-            return true;
+        let (mut lo, mut hi) = (band.lo, band.hi);
+        if band.unseen >= 0 {
+            if s.slot != band.unseen {
+                s.slot = band.unseen;
+                s.top = self.imagine_gap(s.key, band.unseen);
+            }
+            lo = lo.max(s.top);
+            hi = hi.min(s.top + self.gap_span);
         }
-        let slot = band.unseen;
-        if slot >= 0 {
-            let top = s.unseen_gap_top[slot as usize];
-            return s.y < top || s.y > top + self.gap_span;
+        if s.y < lo || s.y > hi {
+            return CRASH;
         }
-        false
+        let margin = self.margins[s.since_flap.min(self.margins.len() - 1)];
+        let room = (s.y - lo).min(hi - s.y);
+        if room < margin { room / margin } else { CLEAR }
     }
 }

@@ -1,8 +1,8 @@
 //! Watching the program think: a [`Simulator`] wrapper that records the imagined trajectory
 //! of the first few rollouts of a decision, for viewers. It changes no draw and no outcome.
 
-use crate::Simulator;
 use crate::sampling::FastRng;
+use crate::{Contact, Simulator};
 use serde::Serialize;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -68,8 +68,9 @@ impl<S: Simulator> Simulator for Recorder<'_, S> {
         (self.inner.start(rng), slot)
     }
 
-    fn step(&self, state: &mut Self::State, t: usize, action: usize, rng: &mut FastRng) -> bool {
-        let crashed = self.inner.step(&mut state.0, t, action, rng);
+    fn step(&self, state: &mut Self::State, t: usize, action: usize, rng: &mut FastRng) -> Contact {
+        let contact = self.inner.step(&mut state.0, t, action, rng);
+        let crashed = contact < 0.0;
         if let Some(slot) = self.slots.get(state.1) {
             let mut path = slot.lock().unwrap_or_else(|e| e.into_inner());
             if t == 1 {
@@ -78,6 +79,6 @@ impl<S: Simulator> Simulator for Recorder<'_, S> {
             path.ys.push((self.y_of)(&state.0) as f32);
             path.crashed |= crashed;
         }
-        crashed
+        contact
     }
 }

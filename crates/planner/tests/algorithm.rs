@@ -8,7 +8,8 @@ use planner::sampling::{
     FastRng, MAX_ACTIONS, categorical, cumulative, dirichlet, gaussian, sample_rng,
 };
 use planner::{
-    AlphaUpdate, Budget, Decision, DecisionRule, Fallback, Options, Simulator, argmax, decide,
+    AlphaUpdate, Budget, Contact, Decision, DecisionRule, Fallback, Options, Simulator, argmax,
+    contact, decide,
 };
 
 /// A toy world: `dies_if_first` kills plans starting with that action at step 1; `all_die`
@@ -25,8 +26,8 @@ impl Simulator for Toy {
         self.k
     }
     fn start(&self, _rng: &mut FastRng) {}
-    fn step(&self, _s: &mut (), t: usize, action: usize, _rng: &mut FastRng) -> bool {
-        self.all_die || (t == 1 && Some(action) == self.dies_if_first)
+    fn step(&self, _s: &mut (), t: usize, action: usize, _rng: &mut FastRng) -> Contact {
+        contact(self.all_die || (t == 1 && Some(action) == self.dies_if_first))
     }
 }
 
@@ -207,9 +208,9 @@ fn rate_rule_corrects_a_biased_prior_where_count_does_not() {
             2
         }
         fn start(&self, _rng: &mut FastRng) {}
-        fn step(&self, _s: &mut (), t: usize, a: usize, rng: &mut FastRng) -> bool {
+        fn step(&self, _s: &mut (), t: usize, a: usize, rng: &mut FastRng) -> Contact {
             let u = planner::sampling::uniform(rng);
-            t == 1 && if a == 0 { u < 0.75 } else { u < 0.5 }
+            contact(t == 1 && if a == 0 { u < 0.75 } else { u < 0.5 })
         }
     }
     let base = Options {
@@ -245,11 +246,11 @@ fn longest_fallback_uses_the_plan_that_lived_longest() {
         fn start(&self, _rng: &mut FastRng) -> usize {
             9
         }
-        fn step(&self, first: &mut usize, t: usize, a: usize, _rng: &mut FastRng) -> bool {
+        fn step(&self, first: &mut usize, t: usize, a: usize, _rng: &mut FastRng) -> Contact {
             if t == 1 {
                 *first = a;
             }
-            t >= if *first == 1 { 4 } else { 2 }
+            contact(t >= if *first == 1 { 4 } else { 2 })
         }
     }
     let opts = Options {
@@ -271,7 +272,7 @@ fn longest_fallback_uses_the_plan_that_lived_longest() {
 }
 
 #[test]
-fn warm_start_keeps_a_plan_that_sampling_would_not_find() {
+fn carried_plans_keep_a_plan_that_sampling_would_not_find() {
     // Only the exact plan 1, 0, 0, 1, 0, … survives: sampling almost never finds it.
     struct Narrow;
     impl Simulator for Narrow {
@@ -280,29 +281,36 @@ fn warm_start_keeps_a_plan_that_sampling_would_not_find() {
             2
         }
         fn start(&self, _rng: &mut FastRng) {}
-        fn step(&self, _s: &mut (), t: usize, a: usize, _rng: &mut FastRng) -> bool {
-            a != usize::from(t % 3 == 1)
+        fn step(&self, _s: &mut (), t: usize, a: usize, _rng: &mut FastRng) -> Contact {
+            contact(a != usize::from(t % 3 == 1))
         }
     }
     let plan: Vec<u8> = (1..=30).map(|t| u8::from(t % 3 == 1)).collect();
     let opts = Options {
         initial_horizon: 30,
+        refine: 0.0,
         ..Options::improved()
     };
+    let carried = vec![plan.clone()];
     let cold = decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &opts, 8, &[]);
     assert_eq!(cold.survivors, 0);
-    let warm = decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &opts, 8, &plan);
+    let warm = decide(
+        &Narrow,
+        &[1.0, 1.0],
+        Budget::Samples(16),
+        &opts,
+        8,
+        &carried,
+    );
     assert_eq!((warm.survivors, warm.action), (1, 1));
     assert_eq!(
         warm.plan, plan,
         "the best plan is recovered exactly by replay"
     );
-    let off = Options {
-        warm_start: false,
-        ..opts
-    };
+    assert_eq!(warm.kept[0], plan, "and kept for the next decision");
+    let off = Options { carry: 0, ..opts };
     assert_eq!(
-        decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &off, 8, &plan).survivors,
+        decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &off, 8, &carried).survivors,
         0
     );
 }
@@ -367,12 +375,13 @@ fn sample_budget_is_deterministic_on_any_thread_count() {
         obs = env.step(a).obs;
         observer.observe(a.index(), &obs);
     }
-    let sim = planner::flappy_sim::FlappySim::new(observer.model(), &obs, observer.velocity(), 90);
     let opts = Options {
         parallel: true,
         round: 16,
         ..Options::improved()
     };
+    let sim =
+        planner::flappy_sim::FlappySim::new(observer.model(), &obs, observer.velocity(), &opts);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)

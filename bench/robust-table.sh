@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The robustness table: PB-Uniform (improved planner) on noisy and changed physics, 20 seeded
+# games each at N = 1024, capped at 1000 pipes. Resumable: results that exist are kept.
+# `ablation` instead: each robustness option of the improved planner switched off in turn, on
+# the noisy-flap and noisy-gravity physics (20 games, N = 256, capped at 100 pipes).
+# Usage: bash bench/robust-table.sh [table|ablation] [PBBOT_BINARY]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+what=${1:-table}
+bin=${2:-target/release/pbbot}
+out=results/robust
+games=${GAMES:-20}
+cap=${CAP:-1000}
+samples=${SAMPLES:-1024}
+run() {
+  local name=$1; shift
+  local file="$out/$name-n$samples-cap$cap.json"
+  [ -s "$file" ] && { echo "have $file"; return; }
+  echo "== $name"
+  "$bin" eval --agent pb-uniform --budget-samples "$samples" --games "$games" --seed 0 \
+    --max-score "$cap" "$@" --json --out "$file"
+}
+if [ "$what" = ablation ]; then
+  samples=256 cap=100
+  for noise in flap-noise gravity-noise; do
+    p="--physics $out/$noise.toml"
+    run "abl-$noise-improved" $p
+    run "abl-$noise-sampled-impulses" $p --impulses sampled
+    run "abl-$noise-no-clearance" $p --clearance 0
+    run "abl-$noise-draw-unseen" $p --unseen draw
+    run "abl-$noise-no-refine" $p --refine 0
+    run "abl-$noise-no-carry" $p --carry 0
+    run "abl-$noise-quantile" $p --decision quantile
+    run "abl-$noise-rate" $p --decision rate
+    run "abl-$noise-old-improved" $p --impulses sampled --clearance 0 --unseen draw --refine 0 --decision rate
+  done
+  exit 0
+fi
+run dqn
+for physics in "$out"/*.toml; do
+  run "$(basename "$physics" .toml)" --physics "$physics"
+done
