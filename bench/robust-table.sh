@@ -4,6 +4,7 @@
 # `ablation` instead: each robustness option of the improved planner switched off in turn, on
 # the noisy-flap and noisy-gravity physics (20 games, N = 256, capped at 100 pipes).
 # Usage: bash bench/robust-table.sh [table|ablation] [PBBOT_BINARY]
+# Environment: GAMES, CAP, SAMPLES; ONLY="name ..." runs just those rows (e.g. "flap-noise").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what=${1:-table}
@@ -12,8 +13,10 @@ out=results/robust
 games=${GAMES:-20}
 cap=${CAP:-1000}
 samples=${SAMPLES:-1024}
+only=${ONLY:-}
 run() {
   local name=$1; shift
+  if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
   local file="$out/$name-n$samples-cap$cap.json"
   [ -s "$file" ] && { echo "have $file"; return; }
   echo "== $name"
@@ -25,6 +28,7 @@ if [ "$what" = ablation ]; then
   for noise in flap-noise gravity-noise; do
     p="--physics $out/$noise.toml"
     run "abl-$noise-improved" $p
+    run "abl-$noise-open-loop" $p --continuation open
     run "abl-$noise-sampled-impulses" $p --impulses sampled
     run "abl-$noise-no-clearance" $p --clearance 0
     run "abl-$noise-draw-unseen" $p --unseen draw

@@ -2,7 +2,7 @@
 //! results identical to a serial run (each game owns its env, agent and derived seed).
 
 use crate::agents::{Agent, AgentStats};
-use crate::game::{Action, Env, Limits, Step, game_seed};
+use crate::game::{Action, Crash, Env, Limits, Step, game_seed};
 use crate::render::{Frame80, FrameStack, render80};
 use crate::rules::Rules;
 use rayon::prelude::*;
@@ -19,6 +19,9 @@ pub struct GameResult {
     pub frames: u64,
     /// True if the bird crashed (false: a limit truncated the game).
     pub crashed: bool,
+    /// What it crashed into.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crash: Option<Crash>,
     /// The agent's counters.
     #[serde(skip)]
     pub stats: AgentStats,
@@ -53,6 +56,7 @@ pub fn play_game(
                 score: step.info.score,
                 frames: step.info.frames,
                 crashed: step.terminated,
+                crash: step.info.crash,
                 stats: agent.stats(),
             };
         }

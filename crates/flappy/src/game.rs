@@ -103,13 +103,15 @@ impl Observation {
 }
 
 /// Why a game ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Crash {
     /// The bird's bottom reached the ground.
     Ground,
-    /// The bird's box overlapped a pipe's.
-    Pipe,
+    /// The bird's box overlapped an upper pipe (it was too high).
+    PipeTop,
+    /// The bird's box overlapped a lower pipe (it was too low).
+    PipeBottom,
 }
 
 /// Bookkeeping that is not part of the observation.
@@ -448,8 +450,11 @@ impl Env {
             let lower_top = pipe.gap_top + r.pipe_gap;
             let hits_upper = by < pipe.gap_top && by + r.bird_height > pipe.gap_top - r.pipe_height;
             let hits_lower = by + r.bird_height > lower_top && by < lower_top + r.pipe_height;
-            if hits_upper || hits_lower {
-                return Some(Crash::Pipe);
+            if hits_upper {
+                return Some(Crash::PipeTop);
+            }
+            if hits_lower {
+                return Some(Crash::PipeBottom);
             }
         }
         None

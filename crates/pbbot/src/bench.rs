@@ -18,8 +18,16 @@ use std::time::Instant;
 struct Report {
     env_steps_per_s: f64,
     render80_frames_per_s: f64,
+    /// Plan-steps per second of one mid-game decision (improved mode), one core.
     rollout_steps_per_s: f64,
+    /// The same decision with every plan open-loop (`pilot` 0, the planner before the
+    /// pilot): a baseline measured in the same run.
+    rollout_steps_per_s_open: f64,
     rollout_steps_per_s_all_cores: f64,
+    /// Whole decisions per second at N = 256 (improved mode), one core.
+    decisions_per_s_n256: f64,
+    /// Plans drawn per millisecond within an ε = 1.5 ms decision, one core.
+    plans_per_ms_eps1_5: f64,
     /// Median of single-stack CNN forward passes (batch 1), milliseconds.
     prior_forward_ms: f64,
     /// Training throughput of the CNN (batch 32, Adam), pairs per second.
@@ -95,12 +103,8 @@ fn planning_world(opts: &Options) -> FlappySim {
     FlappySim::new(o.model(), &obs, o.velocity(), opts)
 }
 
-fn rollout_steps(sim: &FlappySim, samples: u64, seed: u64) -> u64 {
-    let opts = Options {
-        parallel: false,
-        ..Options::improved()
-    };
-    decide(sim, &[1.0, 1.0], Budget::Samples(samples), &opts, seed, &[]).plan_steps
+fn rollout_steps(sim: &FlappySim, opts: &Options, samples: u64, seed: u64) -> u64 {
+    decide(sim, &[1.0, 1.0], Budget::Samples(samples), opts, seed, &[]).plan_steps
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -110,21 +114,58 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let scaled = |n: f64| ((n * a.scale) as u64).max(1);
     let env_steps_per_s = rate(a.repeats, || env_steps(scaled(2e6)));
     let render80_frames_per_s = rate(a.repeats, || render_frames(scaled(5e4)));
-    let sim = planning_world(&Options::improved());
-    let rollout_steps_per_s = rate(a.repeats, || rollout_steps(&sim, scaled(2e4), 1));
+    let improved = Options {
+        parallel: false,
+        ..Options::improved()
+    };
+    let open = Options {
+        pilot: 0.0,
+        ..improved
+    };
+    let sim = planning_world(&improved);
+    let sim_open = planning_world(&open);
+    let rollout_steps_per_s = rate(a.repeats, || rollout_steps(&sim, &improved, scaled(2e4), 1));
+    let rollout_steps_per_s_open = rate(a.repeats, || {
+        rollout_steps(&sim_open, &open, scaled(2e4), 1)
+    });
     let cores = rayon::current_num_threads();
     let rollout_steps_per_s_all_cores = rate(a.repeats, || {
         (0..cores as u64 * 4)
             .into_par_iter()
-            .map(|i| rollout_steps(&sim, scaled(2e4) / 4, i))
+            .map(|i| rollout_steps(&sim, &improved, scaled(2e4) / 4, i))
             .sum()
     });
+    let decisions = scaled(200.0);
+    let decisions_per_s_n256 = rate(a.repeats, || {
+        for i in 0..decisions {
+            black_box(decide(
+                &sim,
+                &[1.0, 1.0],
+                Budget::Samples(256),
+                &improved,
+                i,
+                &[],
+            ));
+        }
+        decisions
+    });
+    let plans_per_ms_eps1_5 = median(
+        &(0..scaled(50.0) * a.repeats as u64)
+            .map(|i| {
+                let d = decide(&sim, &[1.0, 1.0], Budget::Millis(1.5), &improved, i, &[]);
+                d.samples as f64 / (d.elapsed_ns as f64 / 1e6)
+            })
+            .collect::<Vec<_>>(),
+    );
     let (prior_forward_ms, prior_train_samples_per_s) = prior_speed(a.repeats, a.scale);
     let report = Report {
         env_steps_per_s,
         render80_frames_per_s,
         rollout_steps_per_s,
+        rollout_steps_per_s_open,
         rollout_steps_per_s_all_cores,
+        decisions_per_s_n256,
+        plans_per_ms_eps1_5,
         prior_forward_ms,
         prior_train_samples_per_s,
         cores,
@@ -146,8 +187,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
             report.rollout_steps_per_s
         );
         println!(
+            "  the same, open-loop plans           {:>14.0}",
+            report.rollout_steps_per_s_open
+        );
+        println!(
             "rollout plan-steps/s ({} cores)       {:>14.0}",
             report.cores, report.rollout_steps_per_s_all_cores
+        );
+        println!(
+            "decisions/s at N = 256 (1 core)      {:>14.1}",
+            report.decisions_per_s_n256
+        );
+        println!(
+            "plans/ms at ε = 1.5 ms (1 core)      {:>14.1}",
+            report.plans_per_ms_eps1_5
         );
         println!(
             "CNN prior forward (batch 1), ms       {:>14.3}",

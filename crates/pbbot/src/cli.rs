@@ -166,6 +166,13 @@ pub struct AgentArgs {
     /// Override: fraction of samples that refine the best plans so far (0..1).
     #[arg(long)]
     pub refine: Option<f64>,
+    /// Override: fraction of sampled plans handed to a closed-loop pilot after a short sampled
+    /// prefix; the rest stay open-loop (0..1; 0 = none, the paper).
+    #[arg(long)]
+    pub pilot: Option<f64>,
+    /// Override: longest sampled prefix of a piloted plan after its first action (frames).
+    #[arg(long)]
+    pub prefix: Option<usize>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -231,6 +238,21 @@ impl AgentArgs {
         o.carry = self.carry.unwrap_or(o.carry);
         o.impulses = self.impulses.unwrap_or(o.impulses);
         o.unseen = self.unseen.unwrap_or(o.unseen);
+        if let Some(f) = self.pilot {
+            if !(0.0..=1.0).contains(&f) {
+                bail!("--pilot must be a fraction in [0, 1], got {f}");
+            }
+            o.pilot = f;
+        }
+        if let Some(p) = self.prefix {
+            if p > o.horizon_cap {
+                bail!(
+                    "--prefix must be at most the horizon cap ({}), got {p}",
+                    o.horizon_cap
+                );
+            }
+            o.prefix = p;
+        }
         if let Some(r) = self.refine {
             if !(0.0..=1.0).contains(&r) {
                 bail!("--refine must be a fraction in [0, 1], got {r}");
@@ -581,6 +603,8 @@ impl AgentArgs {
             clearance: None,
             unseen: None,
             refine: None,
+            pilot: None,
+            prefix: None,
             round: None,
             parallel_samples: false,
         }

@@ -1,9 +1,11 @@
 //! Result summaries and safe file writes.
 
 use anyhow::{Context, Result};
+use flappy::Crash;
 use flappy::agents::AgentStats;
 use flappy::arena::GameResult;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Writes `bytes` to `path` atomically ([`prior::atomic_write`]), with the path in the error.
@@ -20,6 +22,9 @@ pub struct GameRow {
     pub score: u32,
     /// `step` calls, the crashing one included.
     pub frames: u64,
+    /// What the bird crashed into (absent when a limit ended the game).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crash: Option<Crash>,
 }
 
 /// `eval --json`'s object.
@@ -35,6 +40,8 @@ pub struct Summary {
     pub budget: Option<String>,
     /// Every game.
     pub games: Vec<GameRow>,
+    /// Games that ended in a crash, by what the bird hit (the rest reached a limit).
+    pub crashes: BTreeMap<Crash, u64>,
     /// Mean score.
     pub mean_score: f64,
     /// 95% confidence half-width of the mean (Student t).
@@ -78,8 +85,16 @@ pub fn summarise(
                 seed: r.seed,
                 score: r.score,
                 frames: r.frames,
+                crash: r.crash,
             })
             .collect(),
+        crashes: results
+            .iter()
+            .filter_map(|r| r.crash)
+            .fold(BTreeMap::new(), |mut m, c| {
+                *m.entry(c).or_default() += 1;
+                m
+            }),
         mean_score: mean,
         ci95: ci,
         median_score: median(&scores),

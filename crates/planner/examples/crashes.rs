@@ -1,11 +1,25 @@
 //! Plays seeded games and prints the decisions before each crash (for diagnosing the planner).
 //! `cargo run --release -p planner --example crashes -- PHYSICS.toml GAMES SAMPLES [CAP]`
+//! The planner runs improved mode, with any fields of `planner::Options` given as a JSON
+//! object in the environment variable `OPTS` (e.g. `OPTS='{"pilot":0.0}'`).
 
 use flappy::agents::Agent;
 use flappy::{Env, Limits, Preset, Rules};
 use planner::agent::{PbAgent, UniformPrior};
 use planner::{Budget, Decision, Options};
 use std::sync::{Arc, Mutex};
+
+/// Improved mode patched by `$OPTS`.
+fn options() -> Options {
+    let mut value = serde_json::to_value(Options::improved()).unwrap();
+    if let Ok(patch) = std::env::var("OPTS") {
+        let patch: serde_json::Value = serde_json::from_str(&patch).expect("OPTS: a JSON object");
+        for (k, v) in patch.as_object().expect("OPTS: a JSON object") {
+            value[k] = v.clone();
+        }
+    }
+    serde_json::from_value(value).expect("OPTS: fields of planner::Options")
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -23,11 +37,7 @@ fn main() {
         let mut agent = PbAgent::new(
             "pb-uniform",
             Box::new(UniformPrior { alpha0: 1.0 }),
-            Options {
-                decision: planner::DecisionRule::Longest,
-                clearance: 3.0,
-                ..Options::improved()
-            },
+            options(),
             Budget::Samples(samples),
         )
         .with_sink(Box::new(move |d, o| {

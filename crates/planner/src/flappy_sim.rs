@@ -7,10 +7,17 @@
 //! plans end before). A rollout step is then a velocity update, a move and two comparisons.
 //!
 //! The noise of the fitted model enters in one of two ways ([`Impulses`]): a Gaussian draw
-//! per step, or, by default, the mean impulse with every obstacle widened by a clearance
-//! margin of z times the spread that noise gives the bird's height over one flap's rise.
+//! per step, or, by default, the mean impulse with obstacles widened by a clearance margin:
+//! above the bird, z times the spread the noise gives its height since its last flap (a rise,
+//! or a fall towards a lower gap, cannot be corrected); below it, one frame's spread (a flap
+//! corrects at once).
+//!
+//! The pilot ([`Simulator::pilot`]) is the rule of thumb a player starts from: flap when
+//! idling would take the bird below its aim, a height in the gap it must pass next (or in
+//! every gap of the next flap cycle) that leaves room for one flap's rise above it. Each
+//! rollout draws its aim, so plans differ in how high they fly.
 
-use crate::sampling::{FastRng, gaussian};
+use crate::sampling::{FastRng, gaussian, uniform};
 use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};
 use flappy::{Observation, splitmix64};
 use physics::{EffectKind, FittedModel};
@@ -34,6 +41,8 @@ pub struct BirdState {
     top: f64,
     /// Frames since the plan's last flap (or since now).
     since_flap: usize,
+    /// Where in the next gap the pilot aims the bird's top edge (0 = gap top, 1 = lowest).
+    aim: f64,
 }
 
 /// The constraint at one future step: collide if y < lo or y > hi, or, when an imagined pipe
@@ -55,6 +64,8 @@ pub struct FlappySim {
     bands: Vec<Band>,
     /// Clearance margin by frames since the last flap (the last entry holds beyond).
     margins: Vec<f64>,
+    /// 1 / margins (∞ for none), so a step multiplies instead of dividing.
+    inv_margins: Vec<f64>,
     gap_support: Vec<f64>,
     gap_span: f64,
     idle_mean: f64,
@@ -64,6 +75,62 @@ pub struct FlappySim {
     flap_mean: f64,
     flap_std: f64,
     ceiling_clamp: bool,
+    /// Per future step, the range of heights (top edge) the pilot may aim at: the gap of the
+    /// next pipe the bird will be in, less one flap's rise at the top, so a flap at the aim
+    /// clears the upper pipe ([`Options::pilot`]); None without a pilot.
+    aims: Option<Vec<(f64, f64)>>,
+}
+
+/// Lowest and highest aim of the pilot, as fractions of its range: a spread of aims gives the
+/// planner different ways through the same pipes.
+const AIM_RANGE: (f64, f64) = (0.1, 0.9);
+
+/// How far (px) one flap from rest lifts the bird at the model's mean impulses before it
+/// falls again, and in how many frames (0 px if a flap does not lift it).
+fn flap_rise(model: &FittedModel, max_fall: f64, limit: usize) -> (f64, usize) {
+    let mut v = model.flap.gamma.mean;
+    let mut y = v.min(0.0);
+    let mut frames = 1;
+    while frames < limit {
+        v = (v + model.idle.gamma.mean).min(max_fall);
+        if v >= 0.0 {
+            break;
+        }
+        y += v;
+        frames += 1;
+    }
+    (-y, frames)
+}
+
+/// The range each step's pilot aims at: the heights that keep the bird in every pipe it will
+/// meet in the next `window` frames (one flap's cycle), so it starts moving to the next gap
+/// while it is still in the last one. Where no height fits them all, the pipes met first win;
+/// with no pipe ahead, `beyond`.
+fn aims(bands: &[Band], beyond: (f64, f64), rise: f64, window: usize) -> Vec<(f64, f64)> {
+    let mut out = vec![beyond; bands.len()];
+    for (t, aim) in out.iter_mut().enumerate() {
+        let mut range: Option<(f64, f64)> = None;
+        for b in bands.iter().skip(t).take(window.max(1)) {
+            if b.lo == f64::NEG_INFINITY {
+                continue;
+            }
+            let next = match range {
+                None => (b.lo, b.hi),
+                Some((lo, hi)) => (lo.max(b.lo), hi.min(b.hi)),
+            };
+            if range.is_some() && next.0 + rise > next.1 {
+                break;
+            }
+            range = Some(next);
+        }
+        if let Some(r) = range {
+            *aim = r;
+        } else if let Some(next) = bands[t..].iter().find(|b| b.lo > f64::NEG_INFINITY) {
+            *aim = (next.lo, next.hi);
+        }
+        aim.0 = (aim.0 + rise).min(aim.1);
+    }
+    out
 }
 
 /// The spread (sd, px) the fitted noise gives the bird's height `t` frames after the last
@@ -157,22 +224,34 @@ impl FlappySim {
             }
         }
         let noisy = opts.impulses == Impulses::Sampled;
+        let max_fall = model
+            .max_fall
+            .unwrap_or(model.fastest_fall.max(velocity).max(model.idle.gamma.mean));
+        let aims = (opts.pilot > 0.0).then(|| {
+            let beyond = if gap_support.is_empty() {
+                (0.0, ground_hi)
+            } else {
+                (lowest, highest + gap_span)
+            };
+            let (rise, frames) = flap_rise(model, max_fall, n);
+            aims(&bands, beyond, rise, 2 * frames)
+        });
         FlappySim {
             y0: obs.bird.y,
             v0: velocity,
             bands,
+            inv_margins: margins.iter().map(|m| 1.0 / m).collect(),
             margins,
             gap_support,
             gap_span,
             idle_mean: model.idle.gamma.mean,
             idle_std: if noisy { model.idle.gamma.std } else { 0.0 },
-            max_fall: model
-                .max_fall
-                .unwrap_or(model.fastest_fall.max(velocity).max(model.idle.gamma.mean)),
+            max_fall,
             flap_sets: model.flap.kind == EffectKind::Set,
             flap_mean: model.flap.gamma.mean,
             flap_std: if noisy { model.flap.gamma.std } else { 0.0 },
             ceiling_clamp: model.ceiling_clamp,
+            aims,
         }
     }
 
@@ -209,7 +288,21 @@ impl Simulator for FlappySim {
             slot: -1,
             top: 0.0,
             since_flap: 0,
+            aim: match self.aims {
+                Some(_) => AIM_RANGE.0 + (AIM_RANGE.1 - AIM_RANGE.0) * uniform(rng),
+                None => 0.0,
+            },
         }
+    }
+
+    /// Flaps when idling would take the bird's top edge below its aim in the next gap.
+    #[inline(always)]
+    fn pilot(&self, s: &BirdState, t: usize) -> Option<usize> {
+        let aims = self.aims.as_ref()?;
+        let (lo, hi) = aims[t.min(aims.len() - 1)];
+        let target = lo + s.aim * (hi - lo);
+        let idle = s.y + (s.v + self.idle_mean).min(self.max_fall);
+        Some(usize::from(idle > target))
     }
 
     #[inline(always)]
@@ -240,8 +333,13 @@ impl Simulator for FlappySim {
         if s.y < lo || s.y > hi {
             return CRASH;
         }
-        let margin = self.margins[s.since_flap.min(self.margins.len() - 1)];
-        let room = (s.y - lo).min(hi - s.y);
-        if room < margin { room / margin } else { CLEAR }
+        // Above, the margin grows since the last flap: a rise (or a fall towards a lower
+        // gap) cannot be corrected. Below, a flap corrects at once, so one frame's spread.
+        // (A zero margin gives ∞, or NaN exactly at the edge, which `min` and `<` read as clear.)
+        let inv = &self.inv_margins;
+        let above = (s.y - lo) * inv[s.since_flap.min(inv.len() - 1)];
+        let below = (hi - s.y) * inv[1.min(inv.len() - 1)];
+        let room = above.min(below);
+        if room < 1.0 { room } else { CLEAR }
     }
 }

@@ -13,7 +13,10 @@
 //! (the default) switches on named changes, each an option of [`Options`] and measured in the
 //! README's ablation table: common random numbers across first actions, plans carried over
 //! from the previous decision, an honest decision rule under noise ([`DecisionRule::Quantile`]),
-//! impulses at their mean with a clearance margin of z·σ instead of one noise draw per plan.
+//! impulses at their mean with a clearance margin of z·σ instead of one noise draw per plan,
+//! and plans that hand over to a closed-loop pilot after a short sampled prefix
+//! ([`Options::pilot`]), so a first action is judged by what sensible play can make of
+//! it rather than by how often a blind action sequence survives.
 //!
 //! The planner only knows the small [`Simulator`] trait; [`flappy_sim`] implements it for
 //! Flappy Bird with a [`physics::FittedModel`], and [`agent`] wraps everything as a
@@ -60,6 +63,13 @@ pub trait Simulator: Sync {
     /// Applies `action` at future step `t` (1-based), drawing its impulse γ from `rng`, and
     /// says whether the state then collides, is close to an obstacle, or is clear.
     fn step(&self, state: &mut Self::State, t: usize, action: usize, rng: &mut FastRng) -> Contact;
+    /// A rule-of-thumb pilot: the action it takes in `state` before future step `t`, or None
+    /// if this world has none. The planner hands some plans to it after the plan's
+    /// sampled prefix, so a plan is judged by "this start, then sensible play" rather than by
+    /// a blind sequence ([`Options::pilot`]). Any aim the pilot has is drawn per rollout by [`Simulator::start`].
+    fn pilot(&self, _state: &Self::State, _t: usize) -> Option<usize> {
+        None
+    }
 }
 
 /// Which variant of the algorithm to run.
@@ -189,6 +199,14 @@ pub struct Options {
     /// Fraction of samples that refine one of the best plans found so far (one action
     /// changed shortly before it crashed) instead of drawing a new θ; 0 = none (the paper).
     pub refine: f64,
+    /// Fraction of sampled plans handed to the world's closed-loop [`Simulator::pilot`] after
+    /// a prefix of 1 + U{0..=prefix} actions ~ Categorical(θ); the rest stay open-loop (every
+    /// action sampled, the paper). A piloted plan answers "this start, then sensible play",
+    /// which noise does not fool and which survives where blind sequences rarely do; the
+    /// open-loop ones still find the odd manoeuvre the pilot would not fly. 0 = none.
+    pub pilot: f64,
+    /// Longest sampled prefix (after the first action) of a piloted plan.
+    pub prefix: usize,
 }
 
 impl Options {
@@ -210,16 +228,21 @@ impl Options {
             clearance: 0.0,
             unseen: UnseenPipes::Draw,
             refine: 0.0,
+            pilot: 0.0,
+            prefix: 0,
         }
     }
 
     /// The default: normalised α updates, the longest-survival decision (with clearance:
     /// see [`DecisionRule::Longest`]), common random numbers across first actions, plans
     /// carried over between decisions and refined within one, mean impulses with a clearance
-    /// margin of 3σ, unseen pipes as the span of the gaps seen, and an initial horizon of 60
-    /// frames.
+    /// margin of 3σ, unseen pipes as the span of the gaps seen, an initial horizon of 60
+    /// frames, and plans handed to the world's pilot after a sampled prefix of up to 1 + 4
+    /// actions.
     pub fn improved() -> Options {
         Options {
+            pilot: 1.0,
+            prefix: 4,
             alpha_update: AlphaUpdate::Normalized,
             decision: DecisionRule::Longest,
             fallback: Fallback::Longest,
@@ -341,6 +364,8 @@ struct Plan {
     source: Source,
     /// The first action, forced (paired samples).
     first: Option<u8>,
+    /// Steps after this one are the pilot's ([`Options::pilot`]; usize::MAX: none).
+    prefix: usize,
     /// Steps (ascending, 1-based) whose action is changed to the next one (refinement).
     flips: [u16; MAX_FLIPS],
     flip_count: u8,
@@ -372,7 +397,7 @@ struct Outcome {
     steps: usize,
     /// Steps before the plan first came within an obstacle's margin (at most `steps`).
     clear: usize,
-    /// The smallest clearance while alive, in margins, at most 1.
+    /// The smallest clearance while alive, in margins (∞ in a world without margins).
     closest: f64,
     survived: bool,
     counts: [u32; MAX_ACTIONS],
@@ -415,7 +440,7 @@ fn rollout<S: Simulator, const RECORD: bool>(
         first: 0,
         steps: plan.h,
         clear: plan.h,
-        closest: 1.0,
+        closest: f64::INFINITY,
         survived: true,
         counts: [0; MAX_ACTIONS],
     };
@@ -424,6 +449,7 @@ fn rollout<S: Simulator, const RECORD: bool>(
         let mut a = match plan.first {
             Some(f) if t == 1 => usize::from(f),
             _ if t <= forced.len() => usize::from(forced[t - 1]).min(k - 1),
+            _ if t > plan.prefix => sim.pilot(&state, t).unwrap_or(drawn),
             _ => drawn,
         };
         if next_flip < flips.len() && usize::from(flips[next_flip]) == t {
@@ -445,8 +471,8 @@ fn rollout<S: Simulator, const RECORD: bool>(
                 out.survived = false;
                 break;
             }
-            out.closest = out.closest.min(room);
         }
+        out.closest = out.closest.min(room);
     }
     out
 }
@@ -561,6 +587,8 @@ impl<'a, S: Simulator> Search<'a, S> {
                 h: self.h.max(actions.len().min(self.cap)),
                 source: Source::Carried(i),
                 first: None,
+                // Past the carried actions the pilot (if any) plays on.
+                prefix: if self.opts.pilot > 0.0 { 0 } else { usize::MAX },
                 flips: [0; MAX_FLIPS],
                 flip_count: 0,
             };
@@ -623,6 +651,13 @@ impl<'a, S: Simulator> Search<'a, S> {
         let plan = match self.refined(&mut rng) {
             Some(plan) => plan,
             None => {
+                // No draw without a pilot, so open-loop runs keep their random streams.
+                let piloted = self.opts.pilot > 0.0 && uniform(&mut rng) < self.opts.pilot;
+                let prefix = if piloted {
+                    1 + (rng.next_u64() % (self.opts.prefix as u64 + 1)) as usize
+                } else {
+                    usize::MAX
+                };
                 let mut theta = [0.0; MAX_ACTIONS];
                 self.dirichlet.sample(&mut rng, &mut theta[..self.k]);
                 let mut plan = Plan {
@@ -631,6 +666,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                     h: self.h,
                     source: Source::Sampled,
                     first: None,
+                    prefix,
                     flips: [0; MAX_FLIPS],
                     flip_count: 0,
                 };

@@ -488,6 +488,9 @@ fn improved_planner_threads_a_tight_gap_that_idle_and_random_cannot() {
     // one at the default spacing that the scene does not have, so plan 30 frames ahead here.
     let opts = Options {
         initial_horizon: 30,
+        // Open-loop plans: with piloted ones (the default) the planner passes 4 of these 5
+        // (README, "The planner"): 3 px of slack is finer than the pilot's aim.
+        pilot: 0.0,
         ..Options::improved()
     };
     let mut wins = 0;
@@ -565,4 +568,59 @@ fn recording_plans_changes_no_decision() {
     }
     assert!(seen <= 8);
     assert_eq!(recording.name(), "pb-uniform");
+}
+
+#[test]
+fn piloted_plans_follow_the_worlds_pilot_after_their_prefix() {
+    // Only actions 1, 0, 0, 1, 0, 0, … survive, and the world's pilot knows it: open-loop
+    // sampling almost never finds a 30-step plan, piloted plans always.
+    struct Narrow;
+    impl Simulator for Narrow {
+        type State = ();
+        fn num_actions(&self) -> usize {
+            2
+        }
+        fn start(&self, _rng: &mut FastRng) {}
+        fn step(&self, _s: &mut (), t: usize, a: usize, _rng: &mut FastRng) -> Contact {
+            contact(a != usize::from(t % 3 == 1))
+        }
+        fn pilot(&self, _s: &(), t: usize) -> Option<usize> {
+            Some(usize::from(t % 3 == 1))
+        }
+    }
+    let run = |pilot, prefix| {
+        let opts = Options {
+            initial_horizon: 30,
+            pilot,
+            prefix,
+            refine: 0.0,
+            carry: 0,
+            ..Options::improved()
+        };
+        decide(&Narrow, &[1.0, 1.0], Budget::Samples(64), &opts, 3, &[])
+    };
+    let open = run(0.0, 0);
+    assert_eq!(open.survivors, 0);
+    // Every plan piloted, prefix 0: step 1 is the paired first action, every later step the
+    // pilot's.
+    let piloted = run(1.0, 0);
+    assert_eq!(piloted.survivors_by_first, vec![0, 64]);
+    assert_eq!(piloted.action, 1);
+    // A sampled prefix of up to 3 steps: the survivors are the plans whose sampled steps
+    // happened to be right, some but not all.
+    let prefixed = run(1.0, 3);
+    assert_eq!(prefixed.survivors_by_first[0], 0);
+    assert!((1..64).contains(&prefixed.survivors_by_first[1]));
+    // A world without a pilot: piloted plans are open-loop ones.
+    let plain = Options {
+        pilot: 1.0,
+        ..Options::improved()
+    };
+    let toy = Toy {
+        k: 2,
+        dies_if_first: Some(0),
+        all_die: false,
+    };
+    let a = decide(&toy, &[1.0, 1.0], Budget::Samples(32), &plain, 9, &[]);
+    assert_eq!(a.action, 1);
 }
