@@ -2,7 +2,8 @@
 # The robustness table: PB-Uniform (improved planner) on noisy and changed physics, 20 seeded
 # games each at N = 1024, capped at 1000 pipes. Resumable: results that exist are kept.
 # `ablation` instead: each robustness option of the improved planner switched off in turn, on
-# the noisy-flap and noisy-gravity physics (20 games, N = 256, capped at 100 pipes).
+# the noisy-flap and noisy-gravity physics (20 games, N = 256, capped at 300 pipes; NOISES
+# picks the physics).
 # Usage: bash bench/robust-table.sh [table|ablation] [PBBOT_BINARY]
 # Environment: GAMES, CAP, SAMPLES; ONLY="name ..." runs just those rows (e.g. "flap-noise").
 set -euo pipefail
@@ -24,19 +25,19 @@ run() {
     --max-score "$cap" "$@" --json --out "$file"
 }
 if [ "$what" = ablation ]; then
-  samples=256 cap=100
-  for noise in flap-noise gravity-noise; do
+  samples=${SAMPLES:-256} cap=${CAP:-300}
+  for noise in ${NOISES:-flap-noise gravity-noise}; do
     p="--physics $out/$noise.toml"
     run "abl-$noise-improved" $p
-    run "abl-$noise-open-loop" $p --continuation open
-    run "abl-$noise-sampled-impulses" $p --impulses sampled
+    run "abl-$noise-open-loop" $p --pilot 0
+    run "abl-$noise-clearance-3" $p --clearance 3
     run "abl-$noise-no-clearance" $p --clearance 0
+    run "abl-$noise-sampled-impulses" $p --impulses sampled
     run "abl-$noise-draw-unseen" $p --unseen draw
     run "abl-$noise-no-refine" $p --refine 0
     run "abl-$noise-no-carry" $p --carry 0
     run "abl-$noise-quantile" $p --decision quantile
     run "abl-$noise-rate" $p --decision rate
-    run "abl-$noise-old-improved" $p --impulses sampled --clearance 0 --unseen draw --refine 0 --decision rate
   done
   exit 0
 fi

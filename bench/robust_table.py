@@ -1,4 +1,7 @@
-"""Prints the README's noisy-physics table from results/robust/*-n*-cap*.json."""
+"""Prints the README's noisy-physics tables from results/robust/*-n*-cap*.json.
+
+Usage: python3 bench/robust_table.py [DIR] [table|ablation]
+"""
 import glob
 import json
 import os
@@ -6,25 +9,46 @@ import re
 import sys
 
 out = sys.argv[1] if len(sys.argv) > 1 else "results/robust"
-print("| physics | changed fields | mean ± 95% CI | median | games at the cap | ms/decision |")
-print("|---|---|---|---|---|---|")
-for f in sorted(glob.glob(os.path.join(out, "*-n*-cap*.json"))):
-    name = os.path.basename(f)
-    m = re.match(r"(.+)-n(\d+)-cap(\d+)\.json$", name)
-    if not m or name.startswith("abl-"):
-        continue
-    physics, cap = m.group(1), int(m.group(3))
+what = sys.argv[2] if len(sys.argv) > 2 else "table"
+
+
+def fields_of(physics):
     toml = os.path.join(out, physics + ".toml")
-    fields = "none (dqn)"
-    if os.path.exists(toml):
-        fields = ", ".join(
-            line.strip().replace(" = ", " ")
-            for line in open(toml)
-            if "=" in line and not line.startswith("#")
-        )
-    s = json.load(open(f))
-    at_cap = sum(1 for g in s["games"] if g["score"] >= cap)
-    print(
-        f"| {physics} | {fields} | {s['mean_score']:.1f} ± {s['ci95']:.1f} | {s['median_score']:.0f} | "
-        f"{at_cap}/{len(s['games'])} | {s['mean_decision_ms']:.2f} |"
+    if not os.path.exists(toml):
+        return "none (dqn)"
+    return ", ".join(
+        line.strip().replace(" = ", " ")
+        for line in open(toml)
+        if "=" in line and not line.startswith("#")
     )
+
+
+def row(s, cap):
+    at_cap = sum(1 for g in s["games"] if g["score"] >= cap)
+    crashes = ", ".join(f"{k} {v}" for k, v in sorted(s.get("crashes", {}).items())) or "none"
+    return (
+        f"{s['mean_score']:.1f} ± {s['ci95']:.1f} | {s['median_score']:.0f} | "
+        f"{at_cap}/{len(s['games'])} | {crashes} | {s['mean_decision_ms']:.2f}"
+    )
+
+
+rows = []
+for f in sorted(glob.glob(os.path.join(out, "*-n*-cap*.json"))):
+    m = re.match(r"(.+)-n(\d+)-cap(\d+)\.json$", os.path.basename(f))
+    if not m or m.group(1).startswith("abl-") != (what == "ablation"):
+        continue
+    rows.append((m.group(1), int(m.group(2)), int(m.group(3)), json.load(open(f))))
+
+if what == "ablation":
+    print("| row | N | cap | mean ± 95% CI | median | games at the cap | crashes | ms/decision |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, n, cap, s in rows:
+        print(f"| {name[4:]} | {n} | {cap} | {row(s, cap)} |")
+else:
+    print(
+        "| physics | changed fields | N | cap | mean ± 95% CI | median | games at the cap "
+        "| crashes | ms/decision |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, n, cap, s in sorted(rows, key=lambda r: (r[0], r[1], r[2])):
+        print(f"| {name} | {fields_of(name)} | {n} | {cap} | {row(s, cap)} |")

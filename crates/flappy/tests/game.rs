@@ -472,3 +472,24 @@ fn hover_rate_matches_the_hand_computed_period() {
     heavy.gravity = 2.0;
     assert!(flappy::hover_flap_rate(&heavy).unwrap() > theta);
 }
+
+#[test]
+fn a_crash_says_which_pipe_the_bird_hit() {
+    // The bird (x 57..91) is inside a pipe at x 50 whose gap spans 200..300.
+    let crash_at = |bird_y: f64, action| {
+        let mut env = dqn();
+        let scenario = Scenario {
+            bird_y,
+            bird_velocity: 0.0,
+            pipes: vec![Pipe {
+                x: 50.0,
+                gap_top: 200.0,
+            }],
+        };
+        env.reset_to(&scenario, 0);
+        env.step(action).info.crash
+    };
+    assert_eq!(crash_at(201.0, Action::Flap), Some(Crash::PipeTop));
+    assert_eq!(crash_at(280.0, Action::Idle), Some(Crash::PipeBottom));
+    assert_eq!(crash_at(240.0, Action::Idle), None);
+}

@@ -300,9 +300,11 @@ impl Simulator for FlappySim {
     fn pilot(&self, s: &BirdState, t: usize) -> Option<usize> {
         let aims = self.aims.as_ref()?;
         let (lo, hi) = aims[t.min(aims.len() - 1)];
-        let target = lo + s.aim * (hi - lo);
-        let idle = s.y + (s.v + self.idle_mean).min(self.max_fall);
-        Some(usize::from(idle > target))
+        let fall = (s.v + self.idle_mean).min(self.max_fall);
+        // Never flap above `lo` (one rise below the gap's top): a bird that would cross both
+        // its aim and `lo` in one frame flaps the frame after.
+        let target = (lo + s.aim * (hi - lo)).max(lo + fall).min(hi);
+        Some(usize::from(s.y + fall > target))
     }
 
     #[inline(always)]

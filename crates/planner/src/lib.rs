@@ -236,7 +236,7 @@ impl Options {
     /// The default: normalised α updates, the longest-survival decision (with clearance:
     /// see [`DecisionRule::Longest`]), common random numbers across first actions, plans
     /// carried over between decisions and refined within one, mean impulses with a clearance
-    /// margin of 3σ, unseen pipes as the span of the gaps seen, an initial horizon of 60
+    /// margin of 4.5σ, unseen pipes as the span of the gaps seen, an initial horizon of 60
     /// frames, and plans handed to the world's pilot after a sampled prefix of up to 1 + 4
     /// actions.
     pub fn improved() -> Options {
@@ -250,7 +250,9 @@ impl Options {
             carry: 1,
             quantile: 4,
             impulses: Impulses::Mean,
-            clearance: 3.0,
+            // A flap happens thousands of times a game: at 3σ one in ~700 comes out beyond the
+            // margin, at 4.5σ one in ~300,000 (measured in the README's noise table).
+            clearance: 4.5,
             unseen: UnseenPipes::Span,
             refine: 0.5,
             // Pipes are 86 px of overlap deep (22 frames): shorter horizons commit the bird to
