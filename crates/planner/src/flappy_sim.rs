@@ -260,7 +260,8 @@ impl FlappySim {
         self.bands.len() - 1
     }
 
-    /// The clearance margin (px) kept from obstacles by a bird that last flapped `frames` ago.
+    /// The clearance margin (px) kept from obstacles above a bird that last flapped `frames`
+    /// ago (below it, `margin(1)`).
     pub fn margin(&self, frames: usize) -> f64 {
         self.margins[frames.min(self.margins.len() - 1)]
     }

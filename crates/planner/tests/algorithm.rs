@@ -624,3 +624,44 @@ fn piloted_plans_follow_the_worlds_pilot_after_their_prefix() {
     let a = decide(&toy, &[1.0, 1.0], Budget::Samples(32), &plain, 9, &[]);
     assert_eq!(a.action, 1);
 }
+
+#[test]
+fn the_flappy_pilot_alone_flies_a_mid_game_horizon_at_every_aim() {
+    use physics::Observer;
+    use planner::flappy_sim::FlappySim;
+    // Fit the model from a little play, as a decision mid-game would.
+    let mut env = flappy::Env::new(Preset::Dqn.rules(), Limits::default());
+    let (mut obs, _) = env.reset(5);
+    let mut observer = Observer::new();
+    observer.new_game(&obs);
+    let mut pb = PbAgent::new(
+        "pb-uniform",
+        Box::new(UniformPrior { alpha0: 1.0 }),
+        Options::improved(),
+        Budget::Samples(64),
+    );
+    pb.reset(5, &obs);
+    for _ in 0..150 {
+        let a = pb.act(&obs, None);
+        let s = env.step(a);
+        assert!(!s.terminated);
+        obs = s.obs;
+        observer.observe(a.index(), &obs);
+    }
+    let opts = Options::improved();
+    let sim = FlappySim::new(observer.model(), &obs, observer.velocity(), &opts);
+    for seed in 0..64 {
+        let mut rng = sample_rng(11, seed);
+        let mut state = sim.start(&mut rng);
+        for t in 1..=opts.horizon_cap {
+            let a = sim.pilot(&state, t).expect("the Flappy world has a pilot");
+            let contact = sim.step(&mut state, t, a, &mut rng);
+            assert!(contact >= 0.0, "aim {seed}: the pilot crashed at step {t}");
+        }
+    }
+    // Without piloted plans there is no pilot.
+    let open = Options { pilot: 0.0, ..opts };
+    let sim = FlappySim::new(observer.model(), &obs, observer.velocity(), &open);
+    let state = sim.start(&mut sample_rng(11, 0));
+    assert_eq!(sim.pilot(&state, 1), None);
+}
