@@ -64,9 +64,10 @@ pub trait Simulator: Sync {
     /// says whether the state then collides, is close to an obstacle, or is clear.
     fn step(&self, state: &mut Self::State, t: usize, action: usize, rng: &mut FastRng) -> Contact;
     /// A rule-of-thumb pilot: the action it takes in `state` before future step `t`, or None
-    /// if this world has none. The planner hands some plans to it after the plan's
-    /// sampled prefix, so a plan is judged by "this start, then sensible play" rather than by
-    /// a blind sequence ([`Options::pilot`]). Any aim the pilot has is drawn per rollout by [`Simulator::start`].
+    /// if this world has none. The planner hands plans to it after their sampled prefix, so a
+    /// plan is judged by "this start, then sensible play" rather than by a blind sequence
+    /// ([`Options::pilot`]). Any aim the pilot has is drawn per rollout by
+    /// [`Simulator::start`].
     fn pilot(&self, _state: &Self::State, _t: usize) -> Option<usize> {
         None
     }
