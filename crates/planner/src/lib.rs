@@ -400,7 +400,7 @@ struct Outcome {
     steps: usize,
     /// Steps before the plan first came within an obstacle's margin (at most `steps`).
     clear: usize,
-    /// The smallest clearance while alive, in margins (∞ in a world without margins).
+    /// The smallest clearance while alive, in margins, at most 1.
     closest: f64,
     survived: bool,
     counts: [u32; MAX_ACTIONS],
@@ -443,7 +443,7 @@ fn rollout<S: Simulator, const RECORD: bool>(
         first: 0,
         steps: plan.h,
         clear: plan.h,
-        closest: f64::INFINITY,
+        closest: 1.0,
         survived: true,
         counts: [0; MAX_ACTIONS],
     };
@@ -474,8 +474,8 @@ fn rollout<S: Simulator, const RECORD: bool>(
                 out.survived = false;
                 break;
             }
+            out.closest = out.closest.min(room);
         }
-        out.closest = out.closest.min(room);
     }
     out
 }

@@ -271,20 +271,29 @@ fn longest_fallback_uses_the_plan_that_lived_longest() {
     assert_eq!(d.action, 0);
 }
 
+/// Only actions 1, 0, 0, 1, 0, 0, … survive; with `pilot` the world's pilot knows it.
+struct Narrow {
+    pilot: bool,
+}
+
+impl Simulator for Narrow {
+    type State = ();
+    fn num_actions(&self) -> usize {
+        2
+    }
+    fn start(&self, _rng: &mut FastRng) {}
+    fn step(&self, _s: &mut (), t: usize, a: usize, _rng: &mut FastRng) -> Contact {
+        contact(a != usize::from(t % 3 == 1))
+    }
+    fn pilot(&self, _s: &(), t: usize) -> Option<usize> {
+        self.pilot.then_some(usize::from(t % 3 == 1))
+    }
+}
+
 #[test]
 fn carried_plans_keep_a_plan_that_sampling_would_not_find() {
     // Only the exact plan 1, 0, 0, 1, 0, … survives: sampling almost never finds it.
-    struct Narrow;
-    impl Simulator for Narrow {
-        type State = ();
-        fn num_actions(&self) -> usize {
-            2
-        }
-        fn start(&self, _rng: &mut FastRng) {}
-        fn step(&self, _s: &mut (), t: usize, a: usize, _rng: &mut FastRng) -> Contact {
-            contact(a != usize::from(t % 3 == 1))
-        }
-    }
+    let narrow = Narrow { pilot: false };
     let plan: Vec<u8> = (1..=30).map(|t| u8::from(t % 3 == 1)).collect();
     let opts = Options {
         initial_horizon: 30,
@@ -292,10 +301,10 @@ fn carried_plans_keep_a_plan_that_sampling_would_not_find() {
         ..Options::improved()
     };
     let carried = vec![plan.clone()];
-    let cold = decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &opts, 8, &[]);
+    let cold = decide(&narrow, &[1.0, 1.0], Budget::Samples(16), &opts, 8, &[]);
     assert_eq!(cold.survivors, 0);
     let warm = decide(
-        &Narrow,
+        &narrow,
         &[1.0, 1.0],
         Budget::Samples(16),
         &opts,
@@ -310,7 +319,7 @@ fn carried_plans_keep_a_plan_that_sampling_would_not_find() {
     assert_eq!(warm.kept[0], plan, "and kept for the next decision");
     let off = Options { carry: 0, ..opts };
     assert_eq!(
-        decide(&Narrow, &[1.0, 1.0], Budget::Samples(16), &off, 8, &carried).survivors,
+        decide(&narrow, &[1.0, 1.0], Budget::Samples(16), &off, 8, &carried).survivors,
         0
     );
 }
@@ -574,20 +583,6 @@ fn recording_plans_changes_no_decision() {
 fn piloted_plans_follow_the_worlds_pilot_after_their_prefix() {
     // Only actions 1, 0, 0, 1, 0, 0, … survive, and the world's pilot knows it: open-loop
     // sampling almost never finds a 30-step plan, piloted plans always.
-    struct Narrow;
-    impl Simulator for Narrow {
-        type State = ();
-        fn num_actions(&self) -> usize {
-            2
-        }
-        fn start(&self, _rng: &mut FastRng) {}
-        fn step(&self, _s: &mut (), t: usize, a: usize, _rng: &mut FastRng) -> Contact {
-            contact(a != usize::from(t % 3 == 1))
-        }
-        fn pilot(&self, _s: &(), t: usize) -> Option<usize> {
-            Some(usize::from(t % 3 == 1))
-        }
-    }
     let run = |pilot, prefix| {
         let opts = Options {
             initial_horizon: 30,
@@ -597,7 +592,14 @@ fn piloted_plans_follow_the_worlds_pilot_after_their_prefix() {
             carry: 0,
             ..Options::improved()
         };
-        decide(&Narrow, &[1.0, 1.0], Budget::Samples(64), &opts, 3, &[])
+        decide(
+            &Narrow { pilot: true },
+            &[1.0, 1.0],
+            Budget::Samples(64),
+            &opts,
+            3,
+            &[],
+        )
     };
     let open = run(0.0, 0);
     assert_eq!(open.survivors, 0);
