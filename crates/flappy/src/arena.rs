@@ -68,7 +68,7 @@ pub fn play_game(
     }
 }
 
-/// Plays `games` games in parallel; game `k` uses seed [`game_seed`]`(run_seed, k)` and a fresh
+/// Plays games `games` (indices) in parallel; game `k` uses seed [`game_seed`]`(run_seed, k)` and a fresh
 /// agent from `make_agent`. Results come back in game order; `on_done` is called as each
 /// finishes (for progress bars), from worker threads.
 pub fn play_games(
@@ -76,10 +76,10 @@ pub fn play_games(
     rules: &Rules,
     limits: Limits,
     run_seed: u64,
-    games: u64,
+    games: std::ops::Range<u64>,
     on_done: &(dyn Fn(&GameResult) + Sync),
 ) -> Vec<GameResult> {
-    (0..games)
+    games
         .into_par_iter()
         .map(|k| {
             let mut agent = make_agent();

@@ -455,7 +455,7 @@ fn parallel_games_equal_serial_games_on_any_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let par = pool.install(|| play_games(&make, &rules, limits, 7, 12, &|_| {}));
+        let par = pool.install(|| play_games(&make, &rules, limits, 7, 0..12, &|_| {}));
         assert_eq!(par, serial, "{threads} threads");
     }
     assert!(serial.iter().any(|g| g.score > 0));

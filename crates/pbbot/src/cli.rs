@@ -371,6 +371,10 @@ pub struct EvalArgs {
     /// Run seed; game k uses a seed derived from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Index of the first game: plays games k..k+games of the run seed's sequence, so long
+    /// runs can be split into shards that together equal one run.
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    pub first_game: u64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -399,11 +403,11 @@ fn progress(len: u64, what: &str) -> ProgressBar {
 pub fn evaluate(
     game: &GameArgs,
     agent: &AgentArgs,
-    games: u64,
+    games: std::ops::Range<u64>,
     seed: u64,
     quiet: bool,
 ) -> Result<Summary> {
-    if games == 0 {
+    if games.is_empty() {
         bail!("--games must be at least 1");
     }
     let rules = game.rules()?;
@@ -412,7 +416,7 @@ pub fn evaluate(
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
-        progress(games, &name)
+        progress(games.end - games.start, &name)
     };
     let results = play_games(&*factory, &rules, game.limits(), seed, games, &|_| {
         bar.inc(1)
@@ -435,7 +439,10 @@ fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -
 
 pub fn eval(a: EvalArgs) -> Result<()> {
     let summary = with_threads(a.threads, || {
-        evaluate(&a.game, &a.agent, a.games, a.seed, a.json)
+        let Some(end) = a.first_game.checked_add(a.games) else {
+            bail!("--first-game plus --games must fit in 64 bits");
+        };
+        evaluate(&a.game, &a.agent, a.first_game..end, a.seed, a.json)
     })??;
     let json = serde_json::to_string_pretty(&summary)?;
     if let Some(out) = &a.out {

@@ -445,7 +445,7 @@ fn sample_budget_is_deterministic_on_any_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| play_games(&make, &rules, limits, 11, 4, &|_| {}))
+        pool.install(|| play_games(&make, &rules, limits, 11, 0..4, &|_| {}))
     };
     let g1 = games(1);
     let pairs: Vec<_> = g1.iter().map(|g| (g.seed, g.score, g.frames)).collect();

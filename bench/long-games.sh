@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The 10,000-pipe table: 20 seeded games (--seed 0) per agent on the dqn rules, capped at
+# 10,000 pipes, one JSON file per game so a run can be stopped and resumed (or split across
+# machines) and games already played are kept. `python3 bench/long_games.py` prints the table.
+# Usage: bash bench/long-games.sh [ROW ...] with rows uniform-n256, cnn-n32, uniform-eps1.5
+# (default: all). Environment: GAMES (20), CAP (10000), PBBOT (target/release/pbbot).
+# The ε row is a wall-clock budget: run it on an otherwise idle machine, one game per core.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=${PBBOT:-target/release/pbbot}
+games=${GAMES:-20}
+cap=${CAP:-10000}
+rows=("$@")
+[ ${#rows[@]} -gt 0 ] || rows=(uniform-n256 cnn-n32 uniform-eps1.5)
+for row in "${rows[@]}"; do
+  case $row in
+    uniform-n256) agent=(--agent pb-uniform --budget-samples 256) ;;
+    cnn-n32) agent=(--agent pb-cnn --budget-samples 32 --prior models/prior-default.safetensors) ;;
+    uniform-eps1.5) agent=(--agent pb-uniform --budget-ms 1.5) ;;
+    *) echo "unknown row $row" >&2; exit 2 ;;
+  esac
+  dir=results/long/$row-cap$cap
+  mkdir -p "$dir"
+  for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
+    file=$dir/game-$k.json
+    [ -s "$file" ] && continue
+    echo "== $row game $k"
+    "$bin" eval "${agent[@]}" --games 1 --first-game "$k" --seed 0 --max-score "$cap" \
+      --threads 1 --json --out "$file" >/dev/null
+  done
+done
