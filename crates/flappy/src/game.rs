@@ -1,7 +1,7 @@
 //! The game itself: a Gymnasium-style environment (`reset(seed)`, `step(action)`), headless
 //! and allocation-free per step.
 
-use crate::rules::{MAX_PIPES, PipeSpawn, Rules};
+use crate::rules::{Ceiling, FlapMode, MAX_PIPES, PipeSpawn, Rules};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -112,6 +112,8 @@ pub enum Crash {
     PipeTop,
     /// The bird's box overlapped a lower pipe (it was too low).
     PipeBottom,
+    /// The bird left the top of a screen whose ceiling kills.
+    Ceiling,
 }
 
 /// Bookkeeping that is not part of the observation.
@@ -191,6 +193,8 @@ pub struct Env {
     rng: Xoshiro256PlusPlus,
     bird_y: f64,
     bird_velocity: f64,
+    /// With a path flap: the index of the next move of the path under way (None: no path).
+    path_step: Option<usize>,
     pipes: [Pipe; MAX_PIPES],
     pipe_count: usize,
     info: Info,
@@ -212,6 +216,7 @@ impl Env {
             rng: Xoshiro256PlusPlus::seed_from_u64(0),
             bird_y: 0.0,
             bird_velocity: 0.0,
+            path_step: None,
             pipes: [Pipe::default(); MAX_PIPES],
             pipe_count: 0,
             info: Info::default(),
@@ -231,6 +236,7 @@ impl Env {
         self.rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         self.bird_y = self.rules.bird_start_y;
         self.bird_velocity = self.rules.bird_start_velocity;
+        self.path_step = None;
         self.pipe_count = 0;
         for i in 0..self.rules.initial_pipes {
             let x = self.rules.first_pipe_x + f64::from(i) * self.rules.pipe_spacing;
@@ -275,7 +281,15 @@ impl Env {
         // pipes, spawn, remove, then the crash test on the moved positions.
         let mut flapped = false;
         if action == Action::Flap && self.bird_y > r.flap_min_y {
-            self.bird_velocity = r.flap_velocity + noise(&mut self.rng, r.flap_noise_std);
+            match r.flap_mode {
+                FlapMode::Set => {
+                    self.bird_velocity = r.flap_velocity + noise(&mut self.rng, r.flap_noise_std);
+                }
+                FlapMode::Add => {
+                    self.bird_velocity += r.flap_velocity + noise(&mut self.rng, r.flap_noise_std);
+                }
+                FlapMode::Path => self.path_step = Some(0),
+            }
             flapped = true;
         }
 
@@ -290,14 +304,22 @@ impl Env {
             }
         }
 
-        if !flapped {
+        if let Some(j) = self.path_step {
+            // A path flap moves the bird by its next step; after the last one it falls from
+            // rest.
+            self.bird_velocity = r.flap_path[j] + noise(&mut self.rng, r.flap_noise_std);
+            self.path_step = (j + 1 < r.flap_path.len()).then_some(j + 1);
+        } else if !flapped {
             let g = r.gravity + noise(&mut self.rng, r.gravity_noise_std);
             self.bird_velocity = (self.bird_velocity + g).min(r.max_fall_velocity);
         }
         self.bird_y += self
             .bird_velocity
             .min(r.ground_y - self.bird_y - r.bird_height);
-        if r.ceiling_clamp && self.bird_y < 0.0 {
+        if r.flap_mode == FlapMode::Path && self.path_step.is_none() && self.bird_velocity < 0.0 {
+            self.bird_velocity = 0.0;
+        }
+        if r.ceiling == Ceiling::Clamp && self.bird_y < 0.0 {
             self.bird_y = 0.0;
         }
 
@@ -441,6 +463,9 @@ impl Env {
         let (bx, by) = (r.bird_x, self.bird_y);
         if by + r.bird_height >= r.ground_y - 1.0 {
             return Some(Crash::Ground);
+        }
+        if r.ceiling == Ceiling::Kills && by < 0.0 {
+            return Some(Crash::Ceiling);
         }
         for pipe in &self.pipes[..self.pipe_count] {
             let overlaps_x = bx < pipe.x + r.pipe_width && bx + r.bird_width > pipe.x;

@@ -27,4 +27,6 @@ pub use game::{
     Action, BirdBox, Crash, Env, Info, Limits, Observation, Pipe, PipeView, Scenario, Step,
     game_seed, hover_flap_rate, splitmix64,
 };
-pub use rules::{MAX_PIPES, PipeSpawn, Preset, Rules, RulesError};
+pub use rules::{
+    Ceiling, FlapMode, MAX_FLAP_PATH, MAX_PIPES, PipeSpawn, Preset, Rules, RulesError,
+};

@@ -14,6 +14,8 @@ use thiserror::Error;
 
 /// Most pipes that can exist at once; rule sets that would need more are rejected.
 pub const MAX_PIPES: usize = 8;
+/// Longest `flap_path`.
+pub const MAX_FLAP_PATH: usize = 64;
 
 /// How pipes enter the screen after the initial ones.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -27,6 +29,32 @@ pub enum PipeSpawn {
     /// Gymnasium: a fixed set of pipes; one whose `x < −pipe_width` moves to `spawn_x` with a
     /// new gap.
     Recycle,
+}
+
+/// What a flap does to the bird.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FlapMode {
+    /// The replicas: the velocity becomes `flap_velocity` (gravity skips that frame).
+    Set,
+    /// A thrust: `flap_velocity` is added to the velocity (gravity skips that frame).
+    Add,
+    /// A stereotyped move: for the next `flap_path.len()` frames the bird moves by
+    /// `flap_path[j]` px whatever its velocity (no gravity), then falls from rest. A flap
+    /// during the path starts it again.
+    Path,
+}
+
+/// What the top edge of the screen does to a bird that reaches it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Ceiling {
+    /// The bird's y is clamped at 0 (DQN).
+    Clamp,
+    /// The bird flies on above the screen (Classic, Gymnasium).
+    None,
+    /// A bird whose top edge goes above the screen dies.
+    Kills,
 }
 
 /// All the game's constants. Units: pixels and frames (30 frames per second).
@@ -53,15 +81,22 @@ pub struct Rules {
     pub bird_start_velocity: f64,
     /// Added to the velocity on every frame without a flap (1).
     pub gravity: f64,
-    /// A flap *sets* the velocity to this value and skips gravity that frame (−9).
+    /// A flap *sets* the velocity to this value and skips gravity that frame (−9); with
+    /// `flap_mode = "add"` it is added instead.
     pub flap_velocity: f64,
+    /// What a flap does: `set` (every replica), `add`, or `path` (see [`FlapMode`]).
+    pub flap_mode: FlapMode,
+    /// The per-frame moves (px, negative up) of a `path` flap; unused otherwise.
+    pub flap_path: Vec<f64>,
     /// Velocity never exceeds this when falling (10).
     pub max_fall_velocity: f64,
     /// A flap only acts while the bird's y is above this value (−2 · bird height = −48).
     pub flap_min_y: f64,
-    /// DQN clamps the bird's y at 0 (the top of the screen); the others let it fly above.
-    pub ceiling_clamp: bool,
-    /// Standard deviation of Gaussian jitter added to `flap_velocity` on each flap (0).
+    /// The top of the screen: DQN clamps the bird's y at 0; the others let it fly above; some
+    /// games kill it there. (Older files may say `ceiling_clamp = true | false`.)
+    pub ceiling: Ceiling,
+    /// Standard deviation of Gaussian jitter added to `flap_velocity` on each flap, or to each
+    /// frame's move of a path flap (0).
     pub flap_noise_std: f64,
     /// Standard deviation of Gaussian jitter added to `gravity` on each frame (0).
     pub gravity_noise_std: f64,
@@ -108,11 +143,25 @@ pub enum Preset {
     FlappyClassic,
     /// flappy-bird-gymnasium 0.4.0.
     Gymnasium,
+    /// A test bed: a flap is a stereotyped six-frame rise, and the top of the screen kills.
+    PathFlap,
+    /// A test bed: 60-fps-like scale (gravity 0.25, flap −4.5, pipes at 2 px per frame, 400
+    /// px apart, so one pipe is on screen at a time), no ceiling.
+    SlowWide,
+    /// A test bed: a flap adds −7 to the velocity instead of setting it; the top kills.
+    Thrust,
 }
 
 impl Preset {
     /// Every preset, in the order the CLI lists them.
-    pub const ALL: [Preset; 3] = [Preset::Dqn, Preset::FlappyClassic, Preset::Gymnasium];
+    pub const ALL: [Preset; 6] = [
+        Preset::Dqn,
+        Preset::FlappyClassic,
+        Preset::Gymnasium,
+        Preset::PathFlap,
+        Preset::SlowWide,
+        Preset::Thrust,
+    ];
 
     /// The preset's CLI name.
     pub fn name(self) -> &'static str {
@@ -120,6 +169,9 @@ impl Preset {
             Preset::Dqn => "dqn",
             Preset::FlappyClassic => "flappy-classic",
             Preset::Gymnasium => "gymnasium",
+            Preset::PathFlap => "path-flap",
+            Preset::SlowWide => "slow-wide",
+            Preset::Thrust => "thrust",
         }
     }
 
@@ -144,9 +196,11 @@ impl Preset {
             bird_start_velocity: 0.0,
             gravity: 1.0,
             flap_velocity: -9.0,
+            flap_mode: FlapMode::Set,
+            flap_path: Vec::new(),
             max_fall_velocity: 10.0,
             flap_min_y: -48.0,
-            ceiling_clamp: true,
+            ceiling: Ceiling::Clamp,
             flap_noise_std: 0.0,
             gravity_noise_std: 0.0,
             pipe_width: 52.0,
@@ -169,7 +223,7 @@ impl Preset {
             Preset::Dqn => dqn,
             Preset::FlappyClassic => Rules {
                 bird_start_velocity: -9.0,
-                ceiling_clamp: false,
+                ceiling: Ceiling::None,
                 first_pipe_x: 488.0,
                 gap_top_min: 80.0,
                 gap_top_max: 221.0,
@@ -178,10 +232,36 @@ impl Preset {
             },
             Preset::Gymnasium => Rules {
                 bird_start_velocity: -9.0,
-                ceiling_clamp: false,
+                ceiling: Ceiling::None,
                 initial_pipes: 3,
                 pipe_spawn: PipeSpawn::Recycle,
                 spawn_x: 288.0 + 52.0 + 57.6,
+                ..dqn
+            },
+            Preset::PathFlap => Rules {
+                flap_mode: FlapMode::Path,
+                flap_path: vec![-5.5, -8.5, -10.0, -10.0, -8.5, -5.5],
+                ceiling: Ceiling::Kills,
+                ..dqn
+            },
+            Preset::SlowWide => Rules {
+                gravity: 0.25,
+                flap_velocity: -4.5,
+                max_fall_velocity: 5.0,
+                ceiling: Ceiling::None,
+                bird_start_velocity: -4.5,
+                pipe_speed: 2.0,
+                pipe_spacing: 400.0,
+                initial_pipes: 2,
+                pipe_spawn: PipeSpawn::Recycle,
+                // A pipe leaving at x < −52 reappears one spacing behind the other.
+                spawn_x: 2.0 * 400.0 - 52.0 - 2.0,
+                ..dqn
+            },
+            Preset::Thrust => Rules {
+                flap_mode: FlapMode::Add,
+                flap_velocity: -7.0,
+                ceiling: Ceiling::Kills,
                 ..dqn
             },
         }
@@ -198,7 +278,9 @@ impl fmt::Display for Preset {
 #[derive(Debug, Error)]
 pub enum RulesError {
     /// The preset name is not one of [`Preset::ALL`].
-    #[error("unknown preset `{0}` (expected one of: dqn, flappy-classic, gymnasium)")]
+    #[error(
+        "unknown preset `{0}` (expected one of: dqn, flappy-classic, gymnasium, path-flap, slow-wide, thrust)"
+    )]
     UnknownPreset(String),
     /// The physics file could not be read.
     #[error("cannot read physics file {path}: {source}")]
@@ -258,6 +340,14 @@ impl Rules {
         };
         let mut merged = toml::Table::try_from(&start).map_err(|e| parse_err(e.to_string()))?;
         for (key, value) in patch {
+            // The older boolean spelling of `ceiling`.
+            let (key, value) = match (key.as_str(), value) {
+                ("ceiling_clamp", toml::Value::Boolean(clamp)) => (
+                    "ceiling".to_string(),
+                    toml::Value::String(if clamp { "clamp" } else { "none" }.into()),
+                ),
+                (_, value) => (key, value),
+            };
             if !merged.contains_key(&key) {
                 return Err(parse_err(format!("unknown field `{key}`")));
             }
@@ -265,6 +355,15 @@ impl Rules {
             // for float fields.
             let value = match (&merged[&key], value) {
                 (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+                (toml::Value::Array(_), toml::Value::Array(items)) => toml::Value::Array(
+                    items
+                        .into_iter()
+                        .map(|v| match v {
+                            toml::Value::Integer(i) => toml::Value::Float(i as f64),
+                            v => v,
+                        })
+                        .collect(),
+                ),
                 (_, v) => v,
             };
             merged.insert(key, value);
@@ -359,6 +458,26 @@ impl Rules {
         if self.ground_y <= 0.0 || self.ground_y > self.screen_height {
             return Err(invalid("ground_y", "must lie inside the screen"));
         }
+        if self.flap_mode == FlapMode::Path {
+            if self.flap_path.is_empty() || self.flap_path.len() > MAX_FLAP_PATH {
+                return Err(invalid(
+                    "flap_path",
+                    format!("a path flap needs 1..={MAX_FLAP_PATH} moves"),
+                ));
+            }
+            if let Some(bad) = self.flap_path.iter().find(|d| !d.is_finite()) {
+                return Err(invalid(
+                    "flap_path",
+                    format!("moves must be finite numbers, got {bad}"),
+                ));
+            }
+            if self.flap_path[0] >= 0.0 {
+                return Err(invalid(
+                    "flap_path",
+                    "the first move must be upwards (negative) so a flap can lift the bird",
+                ));
+            }
+        }
         if self.flap_velocity >= 0.0 {
             return Err(invalid(
                 "flap_velocity",
@@ -419,12 +538,17 @@ impl Rules {
             ));
         }
         // The bird must be able to climb from the lowest gap to the highest one between two
-        // pipes: flapping every frame rises |flap_velocity| px per frame.
+        // pipes: flapping every frame rises |flap_velocity| (a path: its first move) px per
+        // frame (a thrust at least that).
         let frames_between = (self.pipe_spacing - self.pipe_width) / self.pipe_speed;
-        let climb = -self.flap_velocity * frames_between;
+        let (per_frame, field) = match self.flap_mode {
+            FlapMode::Path => (-self.flap_path[0], "flap_path"),
+            _ => (-self.flap_velocity, "flap_velocity"),
+        };
+        let climb = per_frame * frames_between;
         if climb < self.gap_top_max - self.gap_top_min {
             return Err(invalid(
-                "flap_velocity",
+                field,
                 format!(
                     "a bird flapping every frame climbs only {climb:.1} px between pipes, less than the gap range {}",
                     self.gap_top_max - self.gap_top_min

@@ -2,7 +2,7 @@
 
 use flappy::agents::{Agent, Idle};
 use flappy::arena::{play_game, play_games};
-use flappy::{Action, Crash, Env, Limits, Observation, Pipe, Preset, Rules, Scenario};
+use flappy::{Action, Ceiling, Crash, Env, Limits, Observation, Pipe, Preset, Rules, Scenario};
 
 fn dqn() -> Env {
     Env::new(Preset::Dqn.rules(), Limits::default())
@@ -102,6 +102,104 @@ fn ceiling_clamp_only_in_dqn() {
     let mut env = Env::new(Preset::FlappyClassic.rules(), Limits::default());
     env.reset_to(&scenario, 0);
     assert_eq!(env.step(Action::Flap).obs.bird.y, -6.0);
+}
+
+#[test]
+fn a_killing_ceiling_ends_the_game_when_the_bird_leaves_the_screen() {
+    let rules = Rules {
+        ceiling: Ceiling::Kills,
+        ..Preset::Dqn.rules()
+    };
+    let mut env = Env::new(rules, Limits::default());
+    env.reset_to(
+        &Scenario {
+            bird_y: 9.0,
+            bird_velocity: 0.0,
+            pipes: vec![],
+        },
+        0,
+    );
+    let s = env.step(Action::Flap);
+    assert_eq!(s.obs.bird.y, 0.0, "y = 0 is still on screen");
+    assert!(!s.terminated);
+    let s = env.step(Action::Flap);
+    assert!(s.terminated);
+    assert_eq!(s.info.crash, Some(Crash::Ceiling));
+}
+
+#[test]
+fn a_path_flap_moves_by_its_path_then_falls_from_rest() {
+    let rules = Preset::PathFlap.rules();
+    let path = rules.flap_path.clone();
+    let mut env = Env::new(rules, Limits::default());
+    env.reset_to(
+        &Scenario {
+            bird_y: 200.0,
+            // A path ignores the velocity the bird had.
+            bird_velocity: 7.0,
+            pipes: vec![],
+        },
+        0,
+    );
+    let mut y = 200.0;
+    for (j, mv) in path.iter().enumerate() {
+        let a = if j == 0 { Action::Flap } else { Action::Idle };
+        let s = env.step(a);
+        y += mv;
+        assert_eq!(s.obs.bird.y, y, "move {j} of the path");
+    }
+    for fall in [1.0, 2.0, 3.0] {
+        y += fall;
+        assert_eq!(env.step(Action::Idle).obs.bird.y, y, "gravity from rest");
+    }
+    // A flap during a path starts it again.
+    env.step(Action::Flap);
+    env.step(Action::Idle);
+    y += path[0] + path[1];
+    assert_eq!(env.step(Action::Flap).obs.bird.y, y + path[0]);
+}
+
+#[test]
+fn an_adding_flap_adds_to_the_velocity() {
+    let mut env = Env::new(Preset::Thrust.rules(), Limits::default());
+    env.reset_to(
+        &Scenario {
+            bird_y: 200.0,
+            bird_velocity: 5.0,
+            pipes: vec![],
+        },
+        0,
+    );
+    assert_eq!(env.step(Action::Flap).obs.bird.y, 198.0, "5 − 7 = −2");
+    assert_eq!(env.step(Action::Flap).obs.bird.y, 189.0, "−2 − 7 = −9");
+    assert_eq!(env.step(Action::Idle).obs.bird.y, 181.0, "then gravity");
+}
+
+#[test]
+fn slow_wide_shows_one_pipe_at_a_time_and_keeps_its_spacing() {
+    let rules = Preset::SlowWide.rules();
+    let mut env = Env::new(rules.clone(), Limits::default());
+    let (mut obs, _) = env.reset(4);
+    let mut firsts = Vec::new();
+    for _ in 0..3000 {
+        assert!(obs.pipes().len() <= 1, "{:?}", obs.pipes());
+        let before = env.pipes().iter().map(|p| p.x).fold(f64::MIN, f64::max);
+        obs = env.step(hover(&obs)).obs;
+        let after = env.pipes().iter().map(|p| p.x).fold(f64::MIN, f64::max);
+        if after > before {
+            firsts.push(after);
+        }
+        if env.is_over() {
+            break;
+        }
+    }
+    assert!(!env.is_over(), "the hover controller crashed");
+    assert!(firsts.len() >= 6, "{firsts:?}");
+    let xs: Vec<f64> = env.pipes().iter().map(|p| p.x).collect();
+    assert!(
+        (xs[1] - xs[0] - rules.pipe_spacing).abs() <= rules.pipe_speed,
+        "{xs:?}"
+    );
 }
 
 #[test]

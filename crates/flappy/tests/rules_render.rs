@@ -3,7 +3,7 @@
 use flappy::render::{
     FRAME_LEN, FrameStack, GRAY_BIRD, GRAY_GROUND, GRAY_PIPE, GRAY_SKY, SIDE, render_rgb, render80,
 };
-use flappy::{Env, Limits, Pipe, Preset, Rules, RulesError, Scenario};
+use flappy::{Ceiling, Env, FlapMode, Limits, Pipe, Preset, Rules, RulesError, Scenario};
 
 fn overlay(text: &str) -> Result<Rules, RulesError> {
     Rules::overlay_toml(&Preset::Dqn.rules(), text, "test.toml")
@@ -61,6 +61,27 @@ fn presets_are_valid_and_round_trip_through_toml() {
 }
 
 #[test]
+fn the_older_ceiling_spelling_still_reads() {
+    assert_eq!(
+        overlay("ceiling_clamp = false").unwrap().ceiling,
+        Ceiling::None
+    );
+    assert_eq!(
+        overlay("ceiling_clamp = true").unwrap().ceiling,
+        Ceiling::Clamp
+    );
+    assert_eq!(
+        overlay("ceiling = \"kills\"").unwrap().ceiling,
+        Ceiling::Kills
+    );
+    let r = overlay("flap_mode = \"path\"\nflap_path = [-6, -4.5, -2]").unwrap();
+    assert_eq!(
+        (r.flap_mode, r.flap_path),
+        (FlapMode::Path, vec![-6.0, -4.5, -2.0])
+    );
+}
+
+#[test]
 fn bad_configs_name_the_field() {
     let cases = [
         ("gravty = 1", "unknown field `gravty`"),
@@ -76,6 +97,10 @@ fn bad_configs_name_the_field() {
         ("gravity = ", "invalid physics file test.toml"),
         ("pipe_spacing = 10", "`pipe_spacing`"),
         ("gap_top_max = 50", "`gap_top_max`"),
+        ("ceiling = \"sticky\"", "invalid physics file test.toml"),
+        ("flap_mode = \"path\"", "`flap_path`"),
+        ("flap_mode = \"path\"\nflap_path = [3, -1]", "`flap_path`"),
+        ("flap_mode = \"path\"\nflap_path = [-1, -1]", "climbs only"),
     ];
     for (text, want) in cases {
         let err = error_of(text);

@@ -100,7 +100,7 @@ fn planning_world(opts: &Options) -> FlappySim {
         obs = env.step(a).obs;
         o.observe(a.index(), &obs);
     }
-    FlappySim::new(o.model(), &obs, o.velocity(), opts)
+    FlappySim::new(&o, &obs, opts)
 }
 
 fn rollout_steps(sim: &FlappySim, opts: &Options, samples: u64, seed: u64) -> u64 {

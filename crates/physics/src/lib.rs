@@ -6,10 +6,14 @@
 //! * gravity — the mean change of `u` on frames without a flap (`u_t = u_{t−1} + g`),
 //! * the terminal (maximum fall) speed — the value at which `u` stops growing,
 //! * each action's effect as a Gaussian γ_a ~ N(μ_a, σ_a), deciding from the residuals whether
-//!   the action *sets* the velocity (`u_t = γ`) or *adds* to it (`u_t = u_{t−1} + γ`),
-//! * whether the top of the screen clamps the bird (DQN) or lets it fly above,
+//!   the action *sets* the velocity (`u_t = γ`) or *adds* to it (`u_t = u_{t−1} + γ`), or
+//!   whether a flap is a stereotyped *path* of moves over its next k frames (`u = p_j`, no
+//!   gravity), chosen frame by frame after a flap by which law predicts held-out flaps better,
+//! * what the top of the screen does: clamp the bird (DQN), let it fly above, or kill it;
+//!   until a bird was seen there it is assumed deadly ([`Ceiling::Unknown`]),
 //!
-//! and from the pipes: their speed, spacing, gap size and the empirical distribution of gap
+//! and from the pipes: their speed, spacing (from pairs on screen, or from each new pipe and
+//! where the previous one must be by now), gap size and the empirical distribution of gap
 //! heights (used to imagine pipes not yet on screen). Until enough frames are seen, each
 //! quantity falls back to a weak generic default and [`FittedModel::defaults_in_use`] says so.
 
@@ -24,6 +28,10 @@ pub const HISTORY: usize = 1024;
 pub const MIN_IDLE: usize = 3;
 /// Flaps needed before the flap effect is trusted.
 pub const MIN_FLAPS: usize = 2;
+/// Longest path (frames) a flap is fitted as.
+pub const MAX_PATH: usize = 32;
+/// Flaps seen at a frame offset before that offset can join a path (two per held-out fold).
+const MIN_PATH_SAMPLES: usize = 4;
 
 /// A fitted scalar: mean, spread of the samples, and how many there were.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -93,10 +101,34 @@ pub enum EffectKind {
     Set,
     /// `v ← v + γ` (gravity, or a thrust).
     Add,
+    /// The bird moves by `path[j]` on the j-th frame of the flap (j = 0 the flap itself) for
+    /// `path.len()` frames whatever its velocity, then gravity takes over from the last move.
+    Path,
+}
+
+/// What the top of the screen does to the bird, as far as has been seen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Ceiling {
+    /// The bird was never seen above the top: plans treat leaving the screen as deadly.
+    Unknown,
+    /// Moves into the top end at y = 0.
+    Clamp,
+    /// The bird flew on above the top.
+    PassThrough,
+    /// A game ended with the bird at the top (or the game said the ceiling killed it).
+    Kills,
+}
+
+impl Ceiling {
+    /// Whether plans must keep the bird's top edge at y ≥ 0 (cautious until seen otherwise).
+    pub fn is_deadly(self) -> bool {
+        matches!(self, Ceiling::Unknown | Ceiling::Kills)
+    }
 }
 
 /// The Gaussian effect of one action on the velocity.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ActionEffect {
     /// Set or add.
     pub kind: EffectKind,
@@ -106,6 +138,13 @@ pub struct ActionEffect {
     pub residual_set: f64,
     /// Residual sd under the "add" hypothesis (NaN before data).
     pub residual_add: f64,
+    /// The path's mean moves (kind [`EffectKind::Path`]; empty otherwise).
+    pub path: Vec<f64>,
+    /// Held-out residual sd on the frames after a flap that the path covers (1..k): of the
+    /// path itself, and of gravity acting on the velocity instead (NaN without a path).
+    pub residual_path: f64,
+    /// See `residual_path`.
+    pub residual_gravity_in_path: f64,
 }
 
 /// Everything the planner needs to imagine the future, all inferred from observations.
@@ -121,10 +160,13 @@ pub struct FittedModel {
     /// assume the bird falls no faster than this: assuming no cap would let imagined plans
     /// drop into gaps faster than the real bird can.
     pub fastest_fall: f64,
-    /// The top of the screen holds the bird at y = 0 (seen clamping it).
-    pub ceiling_clamp: bool,
+    /// What the top of the screen does.
+    pub ceiling: Ceiling,
     /// Pipe motion in px per frame, leftwards.
     pub pipe_speed: Estimate,
+    /// Where the newest pipe seen is now (it may have left the screen): the next pipe comes
+    /// one spacing behind it. None before any pipe.
+    pub newest_pipe_x: Option<f64>,
     /// Horizontal distance between consecutive pipes.
     pub pipe_spacing: Estimate,
     /// Gap tops of every distinct pipe seen (the empirical distribution for unseen pipes).
@@ -151,6 +193,29 @@ impl FittedModel {
         if a == 0 { &self.idle } else { &self.flap }
     }
 
+    /// The mean move (px, the new velocity) on a frame with action `a`, for a bird moving at
+    /// `v` whose last flap was `since_flap` frames before this one (0: the frame before),
+    /// None if it never flapped. Obeys the known fall cap.
+    pub fn next_velocity(&self, v: f64, since_flap: Option<usize>, a: usize) -> f64 {
+        let path = &self.flap.path;
+        if a == 1 {
+            return match self.flap.kind {
+                EffectKind::Set => self.flap.gamma.mean,
+                EffectKind::Add => v + self.flap.gamma.mean,
+                EffectKind::Path => path[0],
+            };
+        }
+        let j = since_flap.map_or(usize::MAX, |s| s.saturating_add(1));
+        if self.flap.kind == EffectKind::Path && j < path.len() {
+            return path[j];
+        }
+        let v = match self.idle.kind {
+            EffectKind::Set => self.idle.gamma.mean,
+            _ => v + self.idle.gamma.mean,
+        };
+        self.max_fall.map_or(v, |cap| v.min(cap))
+    }
+
     /// Gap tops to draw unseen pipes from; a mid-screen default before any pipe was seen.
     pub fn gap_top_support(&self) -> Vec<f64> {
         if self.gap_tops.is_empty() {
@@ -166,6 +231,7 @@ impl fmt::Display for FittedModel {
         let kind = |k| match k {
             EffectKind::Set => "sets v",
             EffectKind::Add => "adds to v",
+            EffectKind::Path => "a path",
         };
         writeln!(
             f,
@@ -181,6 +247,18 @@ impl fmt::Display for FittedModel {
             self.flap.residual_set,
             self.flap.residual_add
         )?;
+        if self.flap.kind == EffectKind::Path {
+            let moves: Vec<String> = self.flap.path.iter().map(|p| format!("{p:.2}")).collect();
+            writeln!(
+                f,
+                "flap path              {} frames: [{}]   [held-out sd on frames 1..{}: path {:.3}, gravity {:.3}]",
+                self.flap.path.len(),
+                moves.join(", "),
+                self.flap.path.len(),
+                self.flap.residual_path,
+                self.flap.residual_gravity_in_path
+            )?;
+        }
         match self.max_fall {
             Some(v) => writeln!(f, "max fall speed         {v:.3}")?,
             None => writeln!(
@@ -188,7 +266,13 @@ impl fmt::Display for FittedModel {
                 "max fall speed         not yet observed (no cap assumed)"
             )?,
         }
-        writeln!(f, "ceiling clamps bird    {}", self.ceiling_clamp)?;
+        let ceiling = match self.ceiling {
+            Ceiling::Unknown => "not seen (assumed deadly)",
+            Ceiling::Clamp => "clamps the bird",
+            Ceiling::PassThrough => "lets the bird fly above",
+            Ceiling::Kills => "kills",
+        };
+        writeln!(f, "top of the screen      {ceiling}")?;
         writeln!(f, "pipe speed             {}", self.pipe_speed)?;
         writeln!(f, "pipe spacing           {}", self.pipe_spacing)?;
         let mut tops = self.gap_tops.clone();
@@ -226,6 +310,8 @@ struct Transition {
     action: usize,
     /// Displacement this frame.
     u: f64,
+    /// Frames since the last flap (0: this frame flapped; `usize::MAX`: none this game).
+    offset: usize,
 }
 
 /// Watches the game frame by frame and fits the [`FittedModel`].
@@ -237,8 +323,15 @@ pub struct Observer {
     /// Best estimate of the bird's current velocity.
     velocity: f64,
     transitions: VecDeque<Transition>,
-    /// Moves that ended at the top of the screen: (predicted y, observed y).
-    top_moves: Vec<(f64, f64)>,
+    /// Frames since the last flap before the latest frame (None: no flap this game).
+    since_flap: Option<usize>,
+    /// Moves that ended at the top of the screen: (predicted y, observed y), the latest
+    /// [`HISTORY`].
+    top_moves: VecDeque<(f64, f64)>,
+    /// The game said (or showed) that the top of the screen kills.
+    ceiling_kills: bool,
+    /// The newest pipe seen: its x now and its gap, while it is tracked.
+    newest: Option<(f64, f64)>,
     speed_samples: VecDeque<f64>,
     spacing_samples: VecDeque<f64>,
     gap_tops: Vec<f64>,
@@ -260,17 +353,24 @@ fn default_model() -> FittedModel {
             gamma: Estimate::default_value(1.0, 0.3),
             residual_set: f64::NAN,
             residual_add: f64::NAN,
+            path: Vec::new(),
+            residual_path: f64::NAN,
+            residual_gravity_in_path: f64::NAN,
         },
         flap: ActionEffect {
             kind: EffectKind::Set,
             gamma: Estimate::default_value(-8.0, 1.0),
             residual_set: f64::NAN,
             residual_add: f64::NAN,
+            path: Vec::new(),
+            residual_path: f64::NAN,
+            residual_gravity_in_path: f64::NAN,
         },
         max_fall: None,
         fastest_fall: 0.0,
-        ceiling_clamp: false,
+        ceiling: Ceiling::Unknown,
         pipe_speed: Estimate::default_value(4.0, 0.0),
+        newest_pipe_x: None,
         pipe_spacing: Estimate::default_value(150.0, 0.0),
         gap_tops: Vec::new(),
         gap_size: 100.0,
@@ -291,7 +391,10 @@ impl Observer {
             last_u: None,
             velocity: 0.0,
             transitions: VecDeque::with_capacity(HISTORY),
-            top_moves: Vec::new(),
+            since_flap: None,
+            top_moves: VecDeque::new(),
+            ceiling_kills: false,
+            newest: None,
             speed_samples: VecDeque::with_capacity(HISTORY),
             spacing_samples: VecDeque::with_capacity(HISTORY),
             gap_tops: Vec::new(),
@@ -305,7 +408,24 @@ impl Observer {
         self.last = None;
         self.last_u = None;
         self.velocity = 0.0;
+        self.since_flap = None;
+        self.newest = None;
         self.observe_first(first);
+    }
+
+    /// Records how the last game ended: `at_top` if the bird died leaving the top of the
+    /// screen (a game's own death report, or a bot that saw its bird there when it died).
+    pub fn game_over(&mut self, at_top: bool) {
+        if at_top {
+            self.ceiling_kills = true;
+            self.refit();
+        }
+    }
+
+    /// Frames since the bird's last flap before the latest observation (0: it flapped on
+    /// that frame), None if it has not flapped this game.
+    pub fn frames_since_flap(&self) -> Option<usize> {
+        self.since_flap
     }
 
     fn observe_first(&mut self, obs: &Observation) {
@@ -313,6 +433,7 @@ impl Observer {
         for p in obs.pipes() {
             self.gap_tops.push(p.gap_top);
         }
+        self.newest = obs.pipes().last().map(|p| (p.x, p.gap_top));
         self.last = Some(*obs);
         self.refit();
     }
@@ -329,9 +450,19 @@ impl Observer {
         let u = y1 - y0;
         let at_top = y0 <= 0.0 || y1 <= 0.0;
         let at_ground = y1 + obs.bird.h >= obs.ground_y - 1.0;
-        let predicted_v = self.predict_velocity(self.velocity, action);
+        let predicted_v = self
+            .model
+            .next_velocity(self.velocity, self.since_flap, action);
+        let offset = if action == 1 {
+            0
+        } else {
+            self.since_flap.map_or(usize::MAX, |s| s.saturating_add(1))
+        };
         if at_top && y1 <= 0.0 && y0 > 0.0 {
-            self.top_moves.push((y0 + predicted_v, y1));
+            if self.top_moves.len() == HISTORY {
+                self.top_moves.pop_front();
+            }
+            self.top_moves.push_back((y0 + predicted_v, y1));
         }
         if at_top || at_ground {
             // A boundary moved the bird: its displacement is not its velocity.
@@ -342,11 +473,17 @@ impl Observer {
                 if self.transitions.len() == HISTORY {
                     self.transitions.pop_front();
                 }
-                self.transitions.push_back(Transition { u_prev, action, u });
+                self.transitions.push_back(Transition {
+                    u_prev,
+                    action,
+                    u,
+                    offset,
+                });
             }
             self.velocity = u;
             self.last_u = Some(u);
         }
+        self.since_flap = (offset != usize::MAX).then_some(offset);
         self.track_pipes(&prev, obs);
         self.last = Some(*obs);
         self.refit();
@@ -367,25 +504,19 @@ impl Observer {
         &self.model
     }
 
-    fn predict_velocity(&self, v: f64, action: usize) -> f64 {
-        let e = self.model.effect(action);
-        let v = match e.kind {
-            EffectKind::Set => e.gamma.mean,
-            EffectKind::Add => v + e.gamma.mean,
-        };
-        match (action, self.model.max_fall) {
-            (0, Some(cap)) => v.min(cap),
-            _ => v,
-        }
-    }
-
     fn take_geometry(&mut self, obs: &Observation) {
         let m = &mut self.model;
         m.bird_size = (obs.bird.w, obs.bird.h);
         m.bird_x = obs.bird.x;
         m.ground_y = obs.ground_y;
         m.screen_width = obs.screen_width;
-        if let Some(p) = obs.pipes().last() {
+        // A pipe without a top or a bottom (an infinite edge) says nothing about the gap.
+        if let Some(p) = obs
+            .pipes()
+            .iter()
+            .rev()
+            .find(|p| p.gap_top.is_finite() && p.gap_bottom.is_finite())
+        {
             m.gap_size = p.gap_bottom - p.gap_top;
             m.pipe_width = p.width;
         }
@@ -417,6 +548,27 @@ impl Observer {
         for pair in obs.pipes().windows(2) {
             push_bounded(&mut self.spacing_samples, pair[1].x - pair[0].x);
         }
+        // Where the newest pipe is now: on screen, or one pipe-speed further left each frame
+        // since it left. A new pipe behind it gives a spacing sample even when only one pipe
+        // is ever on screen (pairs on screen give theirs above).
+        let speed = if self.speed_samples.is_empty() {
+            None
+        } else {
+            Some(self.speed_samples.iter().sum::<f64>() / self.speed_samples.len() as f64)
+        };
+        let newest_on_screen = obs.pipes().last().copied();
+        self.newest = match (self.newest, newest_on_screen) {
+            (Some((x, gap)), Some(p)) if p.gap_top == gap && p.x <= x + 1e-9 => Some((p.x, gap)),
+            (Some((x, _)), Some(p)) => {
+                let shown_together = obs.pipes().len() > 1;
+                if !shown_together && p.x > x {
+                    push_bounded(&mut self.spacing_samples, p.x - x);
+                }
+                Some((p.x, p.gap_top))
+            }
+            (Some((x, gap)), None) => speed.map(|s| (x - s, gap)),
+            (None, p) => p.map(|p| (p.x, p.gap_top)),
+        };
     }
 
     fn refit(&mut self) {
@@ -424,7 +576,7 @@ impl Observer {
         let defaults = default_model();
         let mut in_default = Vec::new();
 
-        // Gravity and the terminal speed, from idle frames.
+        // The terminal speed, from idle frames.
         let idle = || self.transitions.iter().filter(|t| t.action == 0);
         let top_speed = idle().map(|t| t.u).fold(f64::NEG_INFINITY, f64::max);
         let at_cap = idle()
@@ -432,11 +584,32 @@ impl Observer {
             .count();
         m.max_fall = (at_cap >= 2).then_some(top_speed);
         m.fastest_fall = top_speed.max(0.0);
-        // A move at the fastest speed seen may have been capped (a partial increment), known
-        // cap or not: leave it out of gravity.
-        let below_cap = move |t: &&Transition| t.u < top_speed - 1e-9;
-        let g = Estimate::from_samples(idle().filter(below_cap).map(|t| t.u - t.u_prev));
-        match g {
+        let cap = m.max_fall.unwrap_or(f64::INFINITY);
+
+        // Gravity and the flap's path length depend on each other: gravity is measured past
+        // the path, and the path ends where gravity explains the moves. A robust first guess
+        // (the median, which a short path cannot move), then one refinement.
+        let mut path_len = 1;
+        let mut gravity = None;
+        for round in 0..2 {
+            // A move at the fastest speed seen may have been capped (a partial increment),
+            // known cap or not: leave it out of gravity.
+            let free_fall = || idle().filter(|t| t.u < top_speed - 1e-9 && t.offset >= path_len);
+            gravity = if round == 0 {
+                median(free_fall().map(|t| t.u - t.u_prev).collect()).map(|g| Estimate {
+                    mean: g,
+                    std: 0.0,
+                    n: free_fall().count(),
+                })
+            } else {
+                Estimate::from_samples(free_fall().map(|t| t.u - t.u_prev))
+            };
+            let Some(g) = gravity.filter(|g| g.n >= MIN_IDLE) else {
+                break;
+            };
+            path_len = self.path_length(g.mean, cap);
+        }
+        match gravity {
             Some(g) if g.n >= MIN_IDLE => {
                 m.idle.gamma = g;
             }
@@ -446,13 +619,16 @@ impl Observer {
             }
         }
 
-        // The flap: "sets" vs "adds", whichever leaves the smaller residual.
+        // The flap: "sets" vs "adds", whichever leaves the smaller residual; a path when the
+        // frames after it follow one better than they follow gravity.
         let flaps = || self.transitions.iter().filter(|t| t.action == 1);
         let set = Estimate::from_samples(flaps().map(|t| t.u));
         let add = Estimate::from_samples(flaps().map(|t| t.u - t.u_prev));
         match (set, add) {
             (Some(set), Some(add)) if set.n >= MIN_FLAPS => {
-                let (kind, gamma) = if set.std <= add.std {
+                let (kind, gamma) = if path_len > 1 {
+                    (EffectKind::Path, set)
+                } else if set.std <= add.std {
                     (EffectKind::Set, set)
                 } else {
                     (EffectKind::Add, add)
@@ -462,7 +638,29 @@ impl Observer {
                     gamma,
                     residual_set: set.std,
                     residual_add: add.std,
+                    path: Vec::new(),
+                    residual_path: f64::NAN,
+                    residual_gravity_in_path: f64::NAN,
                 };
+                if kind == EffectKind::Path {
+                    let g = m.idle.gamma.mean;
+                    let fit = (1..path_len).map(|j| self.path_fit(j, g, cap));
+                    let (mut path_ss, mut gravity_ss, mut n) = (0.0, 0.0, 0usize);
+                    let mut moves = vec![set.mean];
+                    let mut spread = vec![set.std * set.std];
+                    for f in fit {
+                        moves.push(f.mean);
+                        spread.push(f.spread * f.spread);
+                        path_ss += f.path_ss;
+                        gravity_ss += f.gravity_ss;
+                        n += f.n;
+                    }
+                    // The path's noise: the pooled spread of its moves.
+                    m.flap.gamma.std = (spread.iter().sum::<f64>() / spread.len() as f64).sqrt();
+                    m.flap.path = moves;
+                    m.flap.residual_path = (path_ss / n.max(1) as f64).sqrt();
+                    m.flap.residual_gravity_in_path = (gravity_ss / n.max(1) as f64).sqrt();
+                }
             }
             _ => {
                 m.flap = defaults.flap;
@@ -477,7 +675,16 @@ impl Observer {
             .filter(|(pred, seen)| *pred < -0.5 && (seen - pred) > 0.5)
             .count();
         let free = self.top_moves.len() - clamped;
-        m.ceiling_clamp = clamped > free;
+        m.ceiling = if self.ceiling_kills {
+            Ceiling::Kills
+        } else if clamped > free {
+            Ceiling::Clamp
+        } else if free > 0 {
+            Ceiling::PassThrough
+        } else {
+            Ceiling::Unknown
+        };
+        m.newest_pipe_x = self.newest.map(|(x, _)| x);
 
         match Estimate::from_samples(self.speed_samples.iter().copied()) {
             Some(s) => m.pipe_speed = s,
@@ -500,6 +707,77 @@ impl Observer {
         m.defaults_in_use = in_default;
         self.model = m;
     }
+}
+
+/// What the moves `j` frames after a flap (with no flap since) say about a path through j.
+struct PathFit {
+    /// Their mean.
+    mean: f64,
+    /// Their sd.
+    spread: f64,
+    /// Held-out squared error of "the bird moves by the mean of the other flaps" (two folds
+    /// by flap parity).
+    path_ss: f64,
+    /// Squared error of "gravity acts on the velocity".
+    gravity_ss: f64,
+    /// How many.
+    n: usize,
+}
+
+impl Observer {
+    fn path_fit(&self, j: usize, g: f64, cap: f64) -> PathFit {
+        let at = || {
+            self.transitions
+                .iter()
+                .filter(move |t| t.action == 0 && t.offset == j)
+        };
+        let n = at().count();
+        let mut fold_sum = [0.0; 2];
+        let mut fold_n = [0usize; 2];
+        for (i, t) in at().enumerate() {
+            fold_sum[i % 2] += t.u;
+            fold_n[i % 2] += 1;
+        }
+        let fold_mean = |f: usize| fold_sum[f] / fold_n[f].max(1) as f64;
+        let (mut path_ss, mut gravity_ss) = (0.0, 0.0);
+        for (i, t) in at().enumerate() {
+            path_ss += (t.u - fold_mean(1 - i % 2)).powi(2);
+            gravity_ss += (t.u - (t.u_prev + g).min(cap)).powi(2);
+        }
+        let e = Estimate::from_samples(at().map(|t| t.u));
+        PathFit {
+            mean: e.map_or(0.0, |e| e.mean),
+            spread: e.map_or(0.0, |e| e.std),
+            path_ss,
+            gravity_ss,
+            n,
+        }
+    }
+
+    /// Frames a flap's path lasts (1: the flap sets or adds, then gravity acts): the run of
+    /// frames after a flap on which a path predicts held-out flaps clearly better than gravity.
+    fn path_length(&self, g: f64, cap: f64) -> usize {
+        let mut k = 1;
+        while k < MAX_PATH {
+            let f = self.path_fit(k, g, cap);
+            // "Clearly": half the squared error, and more than rounding (a deterministic
+            // world fits both laws exactly).
+            let tolerance = 1e-9 * f.n as f64;
+            if f.n < MIN_PATH_SAMPLES || f.path_ss >= 0.5 * f.gravity_ss - tolerance {
+                break;
+            }
+            k += 1;
+        }
+        k
+    }
+}
+
+fn median(mut xs: Vec<f64>) -> Option<f64> {
+    if xs.is_empty() {
+        return None;
+    }
+    xs.sort_by(f64::total_cmp);
+    Some(xs[xs.len() / 2])
 }
 
 fn push_bounded(q: &mut VecDeque<f64>, x: f64) {

@@ -1,7 +1,7 @@
 //! The fit recovers known constants from play it did not see the rules of.
 
 use flappy::{Action, Env, Limits, Preset, Rules};
-use physics::{EffectKind, Observer};
+use physics::{Ceiling, EffectKind, Observer};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -110,10 +110,125 @@ fn ceiling_clamp_is_detected_only_where_it_exists() {
             let s = env.step(a);
             o.observe(a.index(), &s.obs);
         }
-        o.model().ceiling_clamp
+        o.model().ceiling
     };
-    assert!(run(Preset::Dqn.rules()));
-    assert!(!run(Preset::FlappyClassic.rules()));
+    assert_eq!(run(Preset::Dqn.rules()), Ceiling::Clamp);
+    assert_eq!(run(Preset::FlappyClassic.rules()), Ceiling::PassThrough);
+}
+
+#[test]
+fn the_ceiling_is_deadly_until_seen_and_a_death_there_says_kills() {
+    let mut o = observe(Preset::Dqn.rules(), 300, 7);
+    assert_eq!(
+        o.model().ceiling,
+        Ceiling::Unknown,
+        "the controller never goes up there"
+    );
+    assert!(o.model().ceiling.is_deadly());
+    o.game_over(false);
+    assert_eq!(o.model().ceiling, Ceiling::Unknown);
+    o.game_over(true);
+    assert_eq!(o.model().ceiling, Ceiling::Kills);
+    let env = Env::new(Preset::Dqn.rules(), Limits::default());
+    o.new_game(&env.observation());
+    assert_eq!(o.model().ceiling, Ceiling::Kills, "kept across games");
+}
+
+/// Plays `frames` frames of a controller that flaps when the bird is below a point just above
+/// the next gap's bottom (it passes pipes, so pipe dynamics can be seen), feeding an observer.
+fn observe_hovering(rules: Rules, frames: usize, seed: u64) -> Observer {
+    let mut env = Env::new(rules, Limits::default());
+    let (mut obs, _) = env.reset(seed);
+    let mut observer = Observer::new();
+    observer.new_game(&obs);
+    for t in 0..frames {
+        let next = obs.pipes().iter().find(|p| p.x + p.width > obs.bird.x);
+        let target = next.map_or(250.0, |p| p.gap_bottom - obs.bird.h - 20.0);
+        let action = if obs.bird.y > target {
+            Action::Flap
+        } else {
+            Action::Idle
+        };
+        let step = env.step(action);
+        observer.observe(action.index(), &step.obs);
+        obs = step.obs;
+        if step.terminated || step.truncated {
+            (obs, _) = env.reset(seed + t as u64);
+            observer.new_game(&obs);
+        }
+    }
+    observer
+}
+
+#[test]
+fn a_stereotyped_flap_is_fitted_as_its_path() {
+    let rules = Preset::PathFlap.rules();
+    let o = observe_hovering(rules.clone(), 3000, 8);
+    let m = o.model();
+    assert_eq!(m.flap.kind, EffectKind::Path, "{m}");
+    // The path's six moves, then the first frame of the fall from rest (gravity 1 from 0,
+    // which gravity acting on the last move would not give).
+    let mut want = rules.flap_path.clone();
+    want.push(rules.gravity);
+    assert_eq!(m.flap.path.len(), want.len(), "{m}");
+    for (got, want) in m.flap.path.iter().zip(&want) {
+        close("path move", *got, *want, 1e-9);
+    }
+    close("gravity", m.idle.gamma.mean, 1.0, 1e-9);
+    assert!(
+        m.flap.residual_path < 1e-6 && m.flap.residual_gravity_in_path > 1.0,
+        "{m}"
+    );
+    assert!(
+        format!("{m}").contains("flap path              7 frames"),
+        "{m}"
+    );
+}
+
+#[test]
+fn a_noisy_path_is_still_a_path_and_noisy_impulses_are_not() {
+    let noisy_path = Rules {
+        flap_noise_std: 0.3,
+        ..Preset::PathFlap.rules()
+    };
+    let m = observe_hovering(noisy_path, 4000, 9).model().clone();
+    assert_eq!(m.flap.kind, EffectKind::Path, "{m}");
+    close("first move", m.flap.path[0], -5.5, 0.15);
+    close("path noise", m.flap.gamma.std, 0.3, 0.1);
+    for rules in [
+        Rules {
+            flap_noise_std: 0.3,
+            ..Preset::Dqn.rules()
+        },
+        Rules {
+            gravity_noise_std: 0.1,
+            ..Preset::Dqn.rules()
+        },
+    ] {
+        let m = observe_hovering(rules, 4000, 10).model().clone();
+        assert_eq!(m.flap.kind, EffectKind::Set, "{m}");
+        assert!(m.flap.path.is_empty());
+    }
+}
+
+#[test]
+fn a_thrust_is_fitted_as_adding() {
+    let m = observe_hovering(Preset::Thrust.rules(), 2000, 11)
+        .model()
+        .clone();
+    assert_eq!(m.flap.kind, EffectKind::Add, "{m}");
+    close("thrust", m.flap.gamma.mean, -7.0, 1e-9);
+}
+
+#[test]
+fn spacing_is_learned_when_only_one_pipe_is_ever_on_screen() {
+    let rules = Preset::SlowWide.rules();
+    let m = observe_hovering(rules.clone(), 3000, 12).model().clone();
+    assert!(m.defaults_in_use.is_empty(), "{m}");
+    close("spacing", m.pipe_spacing.mean, 400.0, rules.pipe_speed);
+    close("gravity", m.idle.gamma.mean, 0.25, 1e-9);
+    close("flap", m.flap.gamma.mean, -4.5, 1e-9);
+    assert_eq!(m.flap.kind, EffectKind::Set);
 }
 
 #[test]

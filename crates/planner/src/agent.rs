@@ -141,12 +141,11 @@ impl Agent for PbAgent {
         let mut alpha = [0.0; Action::COUNT];
         self.prior.alpha(obs, frames, &mut alpha);
         let prior_ns = prior_start.elapsed().as_nanos() as u64;
-        let sim = FlappySim::new(
-            self.observer.model(),
-            obs,
-            self.observer.velocity(),
-            &self.options,
-        );
+        let model = self.observer.model();
+        let options = self
+            .options
+            .in_world(model.pipe_spacing.mean, model.pipe_speed.mean);
+        let sim = FlappySim::new(&self.observer, obs, &options);
         let seed = splitmix64(self.seed ^ splitmix64(self.frame));
         let decision = if self.record_plans > 0 {
             let recorder = Recorder::new(&sim, self.record_plans, |s| s.y);
@@ -154,21 +153,14 @@ impl Agent for PbAgent {
                 &recorder,
                 &alpha,
                 self.budget,
-                &self.options,
+                &options,
                 seed,
                 &self.carried,
             );
             self.plans = recorder.into_trajectories();
             d
         } else {
-            decide(
-                &sim,
-                &alpha,
-                self.budget,
-                &self.options,
-                seed,
-                &self.carried,
-            )
+            decide(&sim, &alpha, self.budget, &options, seed, &self.carried)
         };
         self.stats.decisions += 1;
         self.stats.decision_ns += decision.elapsed_ns;

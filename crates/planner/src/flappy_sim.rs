@@ -20,7 +20,7 @@
 use crate::sampling::{FastRng, gaussian, uniform};
 use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};
 use flappy::{Observation, splitmix64};
-use physics::{EffectKind, FittedModel};
+use physics::{EffectKind, FittedModel, Observer};
 use rand::Rng;
 
 /// Most imagined (off-screen) pipes one rollout can reach.
@@ -43,6 +43,9 @@ pub struct BirdState {
     since_flap: usize,
     /// Where in the next gap the pilot aims the bird's top edge (0 = gap top, 1 = lowest).
     aim: f64,
+    /// With a path flap: the index of the path's move on the next idle frame (past its end:
+    /// gravity).
+    path_next: usize,
 }
 
 /// The constraint at one future step: collide if y < lo or y > hi, or, when an imagined pipe
@@ -74,7 +77,14 @@ pub struct FlappySim {
     flap_sets: bool,
     flap_mean: f64,
     flap_std: f64,
+    /// A path flap's moves (empty: the flap sets or adds).
+    path: Vec<f64>,
+    /// Where the current real path stands ([`BirdState::path_next`] at the start).
+    path_next: usize,
     ceiling_clamp: bool,
+    /// The bird's top edge must stay at or below this (0 if the top of the screen is, or may
+    /// be, deadly; −∞ otherwise).
+    ceiling_lo: f64,
     /// Per future step, the range of heights (top edge) the pilot may aim at: the gap of the
     /// next pipe the bird will be in, less one flap's rise at the top, so a flap at the aim
     /// clears the upper pipe ([`Options::pilot`]); None without a pilot.
@@ -88,18 +98,20 @@ const AIM_RANGE: (f64, f64) = (0.1, 0.9);
 /// How far (px) one flap from rest lifts the bird at the model's mean impulses before it
 /// falls again, and in how many frames (0 px if a flap does not lift it).
 fn flap_rise(model: &FittedModel, max_fall: f64, limit: usize) -> (f64, usize) {
-    let mut v = model.flap.gamma.mean;
-    let mut y = v.min(0.0);
-    let mut frames = 1;
+    let mut v = model.next_velocity(0.0, None, 1);
+    let (mut y, mut top, mut frames) = (v, v.min(0.0), 1);
+    let mut since = 0;
     while frames < limit {
-        v = (v + model.idle.gamma.mean).min(max_fall);
-        if v >= 0.0 {
+        v = model.next_velocity(v, Some(since), 0).min(max_fall);
+        since += 1;
+        if v >= 0.0 && since >= model.flap.path.len() {
             break;
         }
         y += v;
+        top = top.min(y);
         frames += 1;
     }
-    (-y, frames)
+    (-top, frames)
 }
 
 /// The range each step's pilot aims at: the heights that keep the bird in every pipe it will
@@ -161,10 +173,12 @@ fn clearance_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
 }
 
 impl FlappySim {
-    /// The world seen in `obs`, with the bird moving at `velocity`, as the fitted `model`
+    /// The world seen in `obs`, with the bird as `observer` last saw it, as its fitted model
     /// predicts it for the next `opts.horizon_cap` frames, imagining impulses and clearance
     /// as `opts` says.
-    pub fn new(model: &FittedModel, obs: &Observation, velocity: f64, opts: &Options) -> FlappySim {
+    pub fn new(observer: &Observer, obs: &Observation, opts: &Options) -> FlappySim {
+        let model = observer.model();
+        let velocity = observer.velocity();
         let n = opts.horizon_cap.max(1) + 1;
         let margins = match opts.impulses {
             Impulses::Mean => clearance_margins(model, opts.clearance, n),
@@ -197,10 +211,14 @@ impl FlappySim {
             }
         }
         let spacing = model.pipe_spacing.mean.max(width);
+        // The next pipe comes one spacing behind the newest one, on screen or not (with none
+        // known, at the right edge at the earliest).
         let last_x = obs
             .pipes()
             .last()
-            .map_or(obs.screen_width, |p| p.x)
+            .map(|p| p.x)
+            .or(model.newest_pipe_x)
+            .unwrap_or(obs.screen_width)
             .max(obs.screen_width - spacing);
         let gap_support = model.gap_top_support();
         let gap_span = model.gap_size - bird_h;
@@ -250,7 +268,19 @@ impl FlappySim {
             flap_sets: model.flap.kind == EffectKind::Set,
             flap_mean: model.flap.gamma.mean,
             flap_std: if noisy { model.flap.gamma.std } else { 0.0 },
-            ceiling_clamp: model.ceiling_clamp,
+            path: match model.flap.kind {
+                EffectKind::Path => model.flap.path.clone(),
+                _ => Vec::new(),
+            },
+            path_next: observer
+                .frames_since_flap()
+                .map_or(usize::MAX, |s| s.saturating_add(1)),
+            ceiling_clamp: model.ceiling == physics::Ceiling::Clamp,
+            ceiling_lo: if model.ceiling.is_deadly() {
+                0.0
+            } else {
+                f64::NEG_INFINITY
+            },
             aims,
         }
     }
@@ -293,6 +323,7 @@ impl Simulator for FlappySim {
                 Some(_) => AIM_RANGE.0 + (AIM_RANGE.1 - AIM_RANGE.0) * uniform(rng),
                 None => 0.0,
             },
+            path_next: self.path_next,
         }
     }
 
@@ -301,7 +332,10 @@ impl Simulator for FlappySim {
     fn pilot(&self, s: &BirdState, t: usize) -> Option<usize> {
         let aims = self.aims.as_ref()?;
         let (lo, hi) = aims[t.min(aims.len() - 1)];
-        let fall = (s.v + self.idle_mean).min(self.max_fall);
+        let fall = match self.path.get(s.path_next) {
+            Some(&mv) => mv,
+            None => (s.v + self.idle_mean).min(self.max_fall),
+        };
         // Never flap above `lo` (one rise below the gap's top): a bird that would cross both
         // its aim and `lo` in one frame flaps the frame after.
         let target = (lo + s.aim * (hi - lo)).max(lo + fall).min(hi);
@@ -311,11 +345,21 @@ impl Simulator for FlappySim {
     #[inline(always)]
     fn step(&self, s: &mut BirdState, t: usize, action: usize, rng: &mut FastRng) -> Contact {
         if action == 0 {
-            s.v = (s.v + gaussian(rng, self.idle_mean, self.idle_std)).min(self.max_fall);
+            if s.path_next < self.path.len() {
+                s.v = gaussian(rng, self.path[s.path_next], self.flap_std);
+                s.path_next += 1;
+            } else {
+                s.v = (s.v + gaussian(rng, self.idle_mean, self.idle_std)).min(self.max_fall);
+            }
             s.since_flap += 1;
         } else {
-            let gamma = gaussian(rng, self.flap_mean, self.flap_std);
-            s.v = if self.flap_sets { gamma } else { s.v + gamma };
+            if self.path.is_empty() {
+                let gamma = gaussian(rng, self.flap_mean, self.flap_std);
+                s.v = if self.flap_sets { gamma } else { s.v + gamma };
+            } else {
+                s.v = gaussian(rng, self.path[0], self.flap_std);
+                s.path_next = 1;
+            }
             s.since_flap = 1;
         }
         s.y += s.v;
@@ -324,7 +368,7 @@ impl Simulator for FlappySim {
         }
         // Past the prepared horizon the last band holds (the planner never goes there).
         let band = self.bands[t.min(self.bands.len() - 1)];
-        let (mut lo, mut hi) = (band.lo, band.hi);
+        let (mut lo, mut hi) = (band.lo.max(self.ceiling_lo), band.hi);
         if band.unseen >= 0 {
             if s.slot != band.unseen {
                 s.slot = band.unseen;

@@ -208,7 +208,16 @@ pub struct Options {
     pub pilot: f64,
     /// Longest sampled prefix (after the first action) of a piloted plan.
     pub prefix: usize,
+    /// A horizon in world terms: where the fitted pipes take more than `horizon_cap` frames to
+    /// move this many pipe spacings, the cap (and the initial horizon, in proportion) grows
+    /// to that many frames, so slow or sparse pipes are planned as far ahead in pipes as the
+    /// default ones (at most [`MAX_WORLD_HORIZON`]). 0 = frames as given (the paper).
+    #[serde(default)]
+    pub horizon_pipes: f64,
 }
+
+/// Longest horizon [`Options::horizon_pipes`] stretches to, in frames.
+pub const MAX_WORLD_HORIZON: usize = 1000;
 
 impl Options {
     /// Algorithm 1 as printed.
@@ -231,6 +240,7 @@ impl Options {
             refine: 0.0,
             pilot: 0.0,
             prefix: 0,
+            horizon_pipes: 0.0,
         }
     }
 
@@ -259,7 +269,25 @@ impl Options {
             // Pipes are 86 px of overlap deep (22 frames): shorter horizons commit the bird to
             // approaches it cannot finish (measured in the README's ablation).
             initial_horizon: 60,
+            // The next gap and the one after it (72 frames with the default pipes: the 90-frame
+            // cap stands there).
+            horizon_pipes: 2.0,
             ..Options::paper()
+        }
+    }
+
+    /// These options in a world whose pipes are `spacing` px apart and move `speed` px per
+    /// frame (see [`Options::horizon_pipes`]).
+    pub fn in_world(&self, spacing: f64, speed: f64) -> Options {
+        let frames = self.horizon_pipes * spacing / speed;
+        if !(frames.is_finite() && frames > self.horizon_cap as f64) || self.horizon_cap == 0 {
+            return *self;
+        }
+        let cap = (frames.ceil() as usize).min(MAX_WORLD_HORIZON);
+        Options {
+            initial_horizon: self.initial_horizon * cap / self.horizon_cap,
+            horizon_cap: cap,
+            ..*self
         }
     }
 

@@ -389,8 +389,7 @@ fn sample_budget_is_deterministic_on_any_thread_count() {
         round: 16,
         ..Options::improved()
     };
-    let sim =
-        planner::flappy_sim::FlappySim::new(observer.model(), &obs, observer.velocity(), &opts);
+    let sim = planner::flappy_sim::FlappySim::new(&observer, &obs, &opts);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -651,7 +650,7 @@ fn the_flappy_pilot_alone_flies_a_mid_game_horizon_at_every_aim() {
         observer.observe(a.index(), &obs);
     }
     let opts = Options::improved();
-    let sim = FlappySim::new(observer.model(), &obs, observer.velocity(), &opts);
+    let sim = FlappySim::new(&observer, &obs, &opts);
     for seed in 0..64 {
         let mut rng = sample_rng(11, seed);
         let mut state = sim.start(&mut rng);
@@ -663,7 +662,7 @@ fn the_flappy_pilot_alone_flies_a_mid_game_horizon_at_every_aim() {
     }
     // Without piloted plans there is no pilot.
     let open = Options { pilot: 0.0, ..opts };
-    let sim = FlappySim::new(observer.model(), &obs, observer.velocity(), &open);
+    let sim = FlappySim::new(&observer, &obs, &open);
     let state = sim.start(&mut sample_rng(11, 0));
     assert_eq!(sim.pilot(&state, 1), None);
 }
