@@ -1,4 +1,5 @@
-"""Prints the README's 10,000-pipe table from results/long/<row>-cap<cap>/game-<k>.json.
+"""Prints a table of one-file-per-game runs: DIR/<row>-cap<cap>/game-<k>.json (the README's
+10,000-pipe table from results/long, the general-physics table from results/variants).
 
 Usage: python3 bench/long_games.py [DIR]
 """
@@ -10,8 +11,8 @@ import statistics
 import sys
 
 out = sys.argv[1] if len(sys.argv) > 1 else "results/long"
-print("| agent | budget | cap | games played | games at the cap | median | crashes (pipe: score) | ms/decision |")
-print("|---|---|---|---|---|---|---|---|")
+print("| row | agent | budget | cap | games played | games at the cap | median | crashes (pipe: score) | ms/decision |")
+print("|---|---|---|---|---|---|---|---|---|")
 for d in sorted(glob.glob(os.path.join(out, "*-cap*"))):
     m = re.match(r"(.+)-cap(\d+)$", os.path.basename(d))
     if not m:
@@ -26,6 +27,6 @@ for d in sorted(glob.glob(os.path.join(out, "*-cap*"))):
     crashes = ", ".join(f"{g['crash']}: {g['score']}" for g in games if g.get("crash")) or "none"
     ms = statistics.mean(r["mean_decision_ms"] + r["mean_prior_ms"] for r in runs)
     print(
-        f"| {runs[0]['agent']} | {runs[0].get('budget', '-')} | {cap} | {len(games)} | "
+        f"| {m.group(1)} | {runs[0]['agent']} | {runs[0].get('budget', '-')} | {cap} | {len(games)} | "
         f"{at_cap}/{len(games)} | {statistics.median(scores):.0f} | {crashes} | {ms:.2f} |"
     )

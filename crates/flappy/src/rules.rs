@@ -6,6 +6,9 @@
 //!   paper's baselines used. Our default.
 //! * `flappy-classic` — the original pygame FlapPyBird (before its 2023 refactor).
 //! * `gymnasium` — the PyPI package flappy-bird-gymnasium 0.4.0 (`envs/flappy_bird_env.py`).
+//! * `path-flap`, `slow-wide`, `thrust` — test beds for the bot, not replicas: a flap that is a
+//!   fixed path with a deadly ceiling, a 60-fps-like scale with one pipe on screen, a flap that
+//!   adds to the velocity.
 
 use serde::{Deserialize, Serialize};
 use std::fmt;

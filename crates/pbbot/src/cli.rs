@@ -61,7 +61,7 @@ pub enum Command {
 /// Which game: a preset and an optional TOML overlay.
 #[derive(Args, Clone)]
 pub struct GameArgs {
-    /// Rule preset: dqn (default), flappy-classic, gymnasium.
+    /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
     #[arg(long, default_value = "dqn")]
     pub preset: String,
     /// TOML file overriding single fields of the preset (see `pbbot rules`).
@@ -839,11 +839,16 @@ pub fn fit(a: FitArgs) -> Result<()> {
         r.frames, r.score
     );
     println!("{}", agent.observer().model());
+    let flap = match rules.flap_mode {
+        flappy::FlapMode::Set => format!("sets {}", rules.flap_velocity),
+        flappy::FlapMode::Add => format!("adds {}", rules.flap_velocity),
+        flappy::FlapMode::Path => format!("path {:?} then falls from rest", rules.flap_path),
+    };
     println!(
-        "true rules (never read by the bot): gravity {}, flap sets {}, max fall {}, pipe speed {}, gap {}, flap noise sd {}, gravity noise sd {}",
+        "true rules (never read by the bot): gravity {}, flap {flap}, max fall {}, ceiling {:?}, pipe speed {}, gap {}, flap noise sd {}, gravity noise sd {}",
         rules.gravity,
-        rules.flap_velocity,
         rules.max_fall_velocity,
+        rules.ceiling,
         rules.pipe_speed,
         rules.pipe_gap,
         rules.flap_noise_std,

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub struct TrainA3cArgs {
     #[command(flatten)]
     pub config: Config,
-    /// Rule preset: dqn (default), flappy-classic, gymnasium.
+    /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
     #[arg(long, default_value = "dqn")]
     pub preset: String,
     /// TOML file overriding single fields of the preset (see `pbbot rules`).

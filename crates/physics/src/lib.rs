@@ -251,10 +251,10 @@ impl fmt::Display for FittedModel {
             let moves: Vec<String> = self.flap.path.iter().map(|p| format!("{p:.2}")).collect();
             writeln!(
                 f,
-                "flap path              {} frames: [{}]   [held-out sd on frames 1..{}: path {:.3}, gravity {:.3}]",
+                "flap path              {} frames: [{}]   [held-out sd on frames 1..{} after a flap: path {:.3}, gravity {:.3}]",
                 self.flap.path.len(),
                 moves.join(", "),
-                self.flap.path.len(),
+                self.flap.path.len() - 1,
                 self.flap.residual_path,
                 self.flap.residual_gravity_in_path
             )?;
@@ -358,7 +358,10 @@ fn default_model() -> FittedModel {
             residual_gravity_in_path: f64::NAN,
         },
         flap: ActionEffect {
-            kind: EffectKind::Set,
+            // Until flaps are measured, assume they accumulate: of the kinds, the one under
+            // which flapping again and again is most dangerous (a thrust can fly a bird out
+            // of the screen before its second flap is measured).
+            kind: EffectKind::Add,
             gamma: Estimate::default_value(-8.0, 1.0),
             residual_set: f64::NAN,
             residual_add: f64::NAN,
@@ -576,44 +579,56 @@ impl Observer {
         let defaults = default_model();
         let mut in_default = Vec::new();
 
-        // The terminal speed, from idle frames.
+        // Gravity, the terminal speed and the flap's path length depend on each other:
+        // gravity and the cap are measured past the path, and the path ends where gravity
+        // explains the moves. A first guess from falling moves (no rising path contributes
+        // to them), then, once the path's end is decided, from every move past it.
         let idle = || self.transitions.iter().filter(|t| t.action == 0);
-        let top_speed = idle().map(|t| t.u).fold(f64::NEG_INFINITY, f64::max);
-        let at_cap = idle()
-            .filter(|t| (t.u - top_speed).abs() < 1e-9 && t.u_prev >= t.u - 1e-9)
-            .count();
-        m.max_fall = (at_cap >= 2).then_some(top_speed);
-        m.fastest_fall = top_speed.max(0.0);
-        let cap = m.max_fall.unwrap_or(f64::INFINITY);
-
-        // Gravity and the flap's path length depend on each other: gravity is measured past
-        // the path, and the path ends where gravity explains the moves. A robust first guess
-        // (the median, which a short path cannot move), then one refinement.
         let mut path_len = 1;
         let mut gravity = None;
+        let mut cap = f64::INFINITY;
         for round in 0..2 {
+            let past_path = || idle().filter(|t| t.offset >= path_len);
+            // A terminal speed is a fall: rising moves are a flap's doing.
+            let top_speed = past_path()
+                .map(|t| t.u)
+                .filter(|u| *u > 0.0)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let at_cap = past_path()
+                .filter(|t| (t.u - top_speed).abs() < 1e-9 && t.u_prev >= t.u - 1e-9)
+                .count();
+            m.max_fall = (at_cap >= 2).then_some(top_speed);
+            m.fastest_fall = top_speed.max(0.0);
+            cap = m.max_fall.unwrap_or(f64::INFINITY);
             // A move at the fastest speed seen may have been capped (a partial increment),
             // known cap or not: leave it out of gravity.
-            let free_fall = || idle().filter(|t| t.u < top_speed - 1e-9 && t.offset >= path_len);
-            gravity = if round == 0 {
-                median(free_fall().map(|t| t.u - t.u_prev).collect()).map(|g| Estimate {
-                    mean: g,
-                    std: 0.0,
-                    n: free_fall().count(),
-                })
+            let free_fall = || past_path().filter(|t| t.u < top_speed - 1e-9);
+            let estimate = if round == 0 {
+                Estimate::from_samples(
+                    free_fall()
+                        .filter(|t| t.u_prev >= 0.0 && t.u > 0.0)
+                        .map(|t| t.u - t.u_prev),
+                )
             } else {
                 Estimate::from_samples(free_fall().map(|t| t.u - t.u_prev))
             };
-            let Some(g) = gravity.filter(|g| g.n >= MIN_IDLE) else {
+            // Gravity pulls down: anything else is a path not yet recognised. Without it, the
+            // default still tells a path from a flap the bird then falls from.
+            let measured = estimate.filter(|g| g.n >= MIN_IDLE && g.mean > 0.0);
+            gravity = measured;
+            let g = measured.unwrap_or(defaults.idle.gamma);
+            let decided;
+            (path_len, decided) = self.path_length(g.mean, g.std, cap);
+            if measured.is_none() || !decided {
+                // Too few flaps to tell where a path ends: the moves past it may be part of it.
                 break;
-            };
-            path_len = self.path_length(g.mean, cap);
+            }
         }
         match gravity {
-            Some(g) if g.n >= MIN_IDLE => {
+            Some(g) => {
                 m.idle.gamma = g;
             }
-            _ => {
+            None => {
                 m.idle = defaults.idle;
                 in_default.push("gravity");
             }
@@ -720,6 +735,8 @@ struct PathFit {
     path_ss: f64,
     /// Squared error of "gravity acts on the velocity".
     gravity_ss: f64,
+    /// The smallest absolute error of gravity on one move (∞ for none).
+    closest_gravity: f64,
     /// How many.
     n: usize,
 }
@@ -739,10 +756,12 @@ impl Observer {
             fold_n[i % 2] += 1;
         }
         let fold_mean = |f: usize| fold_sum[f] / fold_n[f].max(1) as f64;
-        let (mut path_ss, mut gravity_ss) = (0.0, 0.0);
+        let (mut path_ss, mut gravity_ss, mut closest_gravity) = (0.0, 0.0, f64::INFINITY);
         for (i, t) in at().enumerate() {
             path_ss += (t.u - fold_mean(1 - i % 2)).powi(2);
-            gravity_ss += (t.u - (t.u_prev + g).min(cap)).powi(2);
+            let miss = t.u - (t.u_prev + g).min(cap);
+            gravity_ss += miss * miss;
+            closest_gravity = closest_gravity.min(miss.abs());
         }
         let e = Estimate::from_samples(at().map(|t| t.u));
         PathFit {
@@ -750,34 +769,37 @@ impl Observer {
             spread: e.map_or(0.0, |e| e.std),
             path_ss,
             gravity_ss,
+            closest_gravity,
             n,
         }
     }
 
     /// Frames a flap's path lasts (1: the flap sets or adds, then gravity acts): the run of
-    /// frames after a flap on which a path predicts held-out flaps clearly better than gravity.
-    fn path_length(&self, g: f64, cap: f64) -> usize {
-        let mut k = 1;
-        while k < MAX_PATH {
+    /// frames after a flap on which a path predicts held-out flaps clearly better than
+    /// gravity `g` (noise sd `g_std`); and whether its end was decided. A frame that too few
+    /// flaps reached for a held-out test joins the path (undecided) only if gravity misses
+    /// every move seen there by far more than its noise: a bot learning a path must not
+    /// imagine gravity where it has not seen it act.
+    fn path_length(&self, g: f64, g_std: f64, cap: f64) -> (usize, bool) {
+        for k in 1..MAX_PATH {
             let f = self.path_fit(k, g, cap);
+            if f.n < MIN_PATH_SAMPLES {
+                let far = 4.0 * g_std + 0.25;
+                let unexplained = f.n > 0 && f.closest_gravity > far;
+                if !unexplained {
+                    return (k, false);
+                }
+                continue;
+            }
             // "Clearly": half the squared error, and more than rounding (a deterministic
             // world fits both laws exactly).
             let tolerance = 1e-9 * f.n as f64;
-            if f.n < MIN_PATH_SAMPLES || f.path_ss >= 0.5 * f.gravity_ss - tolerance {
-                break;
+            if f.path_ss >= 0.5 * f.gravity_ss - tolerance {
+                return (k, true);
             }
-            k += 1;
         }
-        k
+        (MAX_PATH, true)
     }
-}
-
-fn median(mut xs: Vec<f64>) -> Option<f64> {
-    if xs.is_empty() {
-        return None;
-    }
-    xs.sort_by(f64::total_cmp);
-    Some(xs[xs.len() / 2])
 }
 
 fn push_bounded(q: &mut VecDeque<f64>, x: f64) {

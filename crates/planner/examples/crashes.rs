@@ -67,7 +67,9 @@ fn main() {
                     let log = log.lock().unwrap();
                     let n = history.len();
                     println!("{}", agent.observer().model());
-                    for i in n.saturating_sub(22)..n {
+                    let last: usize =
+                        std::env::var("LAST").map_or(22, |s| s.parse().expect("LAST: a number"));
+                    for i in n.saturating_sub(last)..n {
                         let (o, a, v) = &history[i];
                         let (d, ov) = &log[i];
                         let pipe = o.pipes().iter().find(|p| p.x + p.width > o.bird.x);

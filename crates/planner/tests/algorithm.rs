@@ -478,6 +478,18 @@ fn improved_planner_threads_a_tight_gap_that_idle_and_random_cannot() {
         max_frames: Some(200),
     };
     let play = |agent: &mut dyn Agent, seed: u64| {
+        // A bot that has played this game before (an agent keeps its fitted model across
+        // games): the test is of planning, not of learning the physics from nothing.
+        play_game(
+            agent,
+            &rules,
+            Limits {
+                max_score: Some(2),
+                max_frames: Some(300),
+            },
+            seed,
+            |_, _, _| {},
+        );
         let mut env = flappy::Env::new(rules.clone(), limits);
         let (mut obs, _) = env.reset_to(&scenario, seed);
         agent.reset(seed, &obs);
@@ -665,4 +677,43 @@ fn the_flappy_pilot_alone_flies_a_mid_game_horizon_at_every_aim() {
     let sim = FlappySim::new(&observer, &obs, &open);
     let state = sim.start(&mut sample_rng(11, 0));
     assert_eq!(sim.pilot(&state, 1), None);
+}
+
+#[test]
+fn the_improved_planner_passes_100_pipes_in_every_variant_world() {
+    // Worlds unlike the replicas, told to the bot only through what it sees: a flap that is a
+    // six-frame path and a ceiling that kills; a flap that adds to the velocity; a 60-fps-like
+    // scale with one pipe on screen at a time, where a pipe takes 200 frames, so 25 of them
+    // are as many frames as 135 default pipes (the README's variant table plays 1000). One
+    // thread per world.
+    let worlds = [
+        (Preset::PathFlap, 100),
+        (Preset::Thrust, 100),
+        (Preset::SlowWide, 25),
+    ];
+    std::thread::scope(|scope| {
+        let games: Vec<_> = worlds
+            .iter()
+            .map(|&(preset, pipes)| {
+                scope.spawn(move || {
+                    let mut agent = PbAgent::new(
+                        "pb-uniform",
+                        Box::new(UniformPrior { alpha0: 1.0 }),
+                        Options::improved(),
+                        Budget::Samples(1024),
+                    );
+                    let limits = Limits {
+                        max_score: Some(pipes),
+                        max_frames: None,
+                    };
+                    let r = play_game(&mut agent, &preset.rules(), limits, 3, |_, _, _| {});
+                    (preset, pipes, r, agent.observer().model().to_string())
+                })
+            })
+            .collect();
+        for game in games {
+            let (preset, pipes, r, model) = game.join().unwrap();
+            assert_eq!((r.score, r.crash), (pipes, None), "{preset}: {model}");
+        }
+    });
 }

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# The general-physics table: PB-Uniform (improved planner) on the test-bed presets, 20 seeded
+# games each (--seed 0), at N = 1024. Caps: 1000 pipes, except slow-wide, whose pipes are 200
+# frames apart (5.4 default pipes each): 100 pipes there. Resumable: one JSON file per game
+# under results/variants/<preset>-n<N>-cap<cap>/, kept once written.
+# Usage: bash bench/variant-table.sh [PRESET ...]   (default: path-flap thrust slow-wide)
+# Environment: GAMES (20), SAMPLES (1024), PBBOT (target/release/pbbot); WORKERS=n WORKER=i
+# plays only games k with k mod n = i, so n copies share the cores.
+# `python3 bench/long_games.py results/variants` prints the table.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=${PBBOT:-target/release/pbbot}
+games=${GAMES:-20}
+samples=${SAMPLES:-1024}
+presets=("$@")
+[ ${#presets[@]} -gt 0 ] || presets=(path-flap thrust slow-wide)
+for preset in "${presets[@]}"; do
+  cap=1000
+  [ "$preset" = slow-wide ] && cap=100
+  dir=results/variants/$preset-n$samples-cap$cap
+  mkdir -p "$dir"
+  for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
+    file=$dir/game-$k.json
+    [ -s "$file" ] && continue
+    echo "== $preset game $k"
+    "$bin" eval --preset "$preset" --agent pb-uniform --budget-samples "$samples" --games 1 \
+      --first-game "$k" --seed 0 --max-score "$cap" --threads 1 --json --out "$file" >/dev/null
+  done
+done
