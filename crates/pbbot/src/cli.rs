@@ -18,6 +18,26 @@ pub const DEFAULT_PRIOR: &str = "models/prior-default.safetensors";
 /// The shipped A3C model, relative to the repository root.
 pub const DEFAULT_A3C: &str = "models/a3c-features.safetensors";
 
+/// Where a shipped model is: `path` as given if it exists (or is not one of the shipped
+/// defaults); otherwise, for a default path, the copy in the repository the running binary
+/// was built in (`target/<profile>/pbbot` → the repository root), so the defaults work from
+/// any directory.
+pub fn shipped(path: &std::path::Path) -> PathBuf {
+    let is_default =
+        path == std::path::Path::new(DEFAULT_PRIOR) || path == std::path::Path::new(DEFAULT_A3C);
+    if path.exists() || !is_default {
+        return path.to_path_buf();
+    }
+    let beside_binary = std::env::current_exe().ok().and_then(|exe| {
+        exe.ancestors()
+            .skip(1)
+            .take(4)
+            .map(|dir| dir.join(path))
+            .find(|candidate| candidate.exists())
+    });
+    beside_binary.unwrap_or_else(|| path.to_path_buf())
+}
+
 /// Bots that think about physics: probabilistic-programming agents for Flappy Bird.
 #[derive(Parser)]
 #[command(name = "pbbot", version, about)]
@@ -308,7 +328,8 @@ impl AgentArgs {
             return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
         }
         if name == "a3c" {
-            let policy = a3c::agent::Policy::load(&self.model).map_err(anyhow::Error::msg)?;
+            let policy =
+                a3c::agent::Policy::load(&shipped(&self.model)).map_err(anyhow::Error::msg)?;
             let sample = self.sample;
             return Ok(Box::new(move || policy.agent(sample)));
         }
@@ -335,7 +356,7 @@ impl AgentArgs {
                 Box::new(move || Box::new(UniformPrior { alpha0 }))
             }
             "pb-cnn" => {
-                let cnn = prior::CnnPrior::load(&self.prior)?;
+                let cnn = prior::CnnPrior::load(&shipped(&self.prior))?;
                 Box::new(move || Box::new(cnn.clone()))
             }
             _ => return Ok(None),

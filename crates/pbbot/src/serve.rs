@@ -9,14 +9,15 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use flappy::agents::Agent;
 use flappy::{BirdBox, Observation, PipeView};
+use physics::Ceiling;
 use planner::agent::PbAgent;
 use serde::Deserialize;
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpListener;
 
-/// The protocol version this server speaks.
-pub const PROTOCOL_VERSION: u64 = 1;
+/// The newest protocol version this server speaks (it also speaks every older one).
+pub const PROTOCOL_VERSION: u64 = 2;
 /// Longest accepted message, in bytes.
 pub const MAX_LINE: usize = 1 << 20;
 const ACTIONS: [&str; 2] = ["idle", "flap"];
@@ -36,12 +37,53 @@ pub struct ServeArgs {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct BirdMsg {
-    x: f64,
-    y: f64,
+    #[serde(default)]
+    x: Option<f64>,
+    #[serde(default)]
+    y: Option<f64>,
     #[serde(default = "default_bird_w")]
     w: f64,
     #[serde(default = "default_bird_h")]
     h: f64,
+    /// v2: the bird's outline (e.g. a rotated sprite's corners); the bot plays its covering box.
+    #[serde(default)]
+    polygon: Option<Vec<[f64; 2]>>,
+}
+
+impl BirdMsg {
+    fn to_box(&self) -> Result<BirdBox, String> {
+        if let Some(points) = &self.polygon {
+            if points.len() < 3 || points.len() > 64 {
+                return Err("bird.polygon needs 3 to 64 points".into());
+            }
+            if points.iter().flatten().any(|v| !v.is_finite()) {
+                return Err("bird.polygon must be finite numbers".into());
+            }
+            let (mut x0, mut y0) = (f64::INFINITY, f64::INFINITY);
+            let (mut x1, mut y1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+            for [x, y] in points {
+                (x0, y0, x1, y1) = (x0.min(*x), y0.min(*y), x1.max(*x), y1.max(*y));
+            }
+            if x1 <= x0 || y1 <= y0 {
+                return Err("bird.polygon must enclose an area".into());
+            }
+            return Ok(BirdBox {
+                x: x0,
+                y: y0,
+                w: x1 - x0,
+                h: y1 - y0,
+            });
+        }
+        let (Some(x), Some(y)) = (self.x, self.y) else {
+            return Err("bird needs x and y (or a polygon)".into());
+        };
+        Ok(BirdBox {
+            x,
+            y,
+            w: self.w,
+            h: self.h,
+        })
+    }
 }
 
 fn default_bird_w() -> f64 {
@@ -55,8 +97,12 @@ fn default_bird_h() -> f64 {
 #[serde(deny_unknown_fields)]
 struct PipeMsg {
     x: f64,
-    gap_top: f64,
-    gap_bottom: f64,
+    /// Left out (or null) for a pipe with no upper half.
+    #[serde(default)]
+    gap_top: Option<f64>,
+    /// Left out (or null) for a pipe with no lower half.
+    #[serde(default)]
+    gap_bottom: Option<f64>,
     #[serde(default = "default_pipe_w")]
     width: f64,
 }
@@ -88,54 +134,84 @@ struct ObsMsg {
 }
 
 impl ObsMsg {
-    fn to_observation(&self) -> Result<Observation, String> {
+    /// The observation, with the death line `death_y` (bird bottom) in place of the ground
+    /// when the game said so.
+    fn to_observation(&self, death_y: Option<f64>) -> Result<Observation, String> {
         let screen = self.screen.as_ref().map_or((288.0, 512.0), |s| (s.w, s.h));
+        let bird = self.bird.to_box()?;
         let nums = [
-            self.bird.x,
-            self.bird.y,
-            self.bird.w,
-            self.bird.h,
+            bird.x,
+            bird.y,
+            bird.w,
+            bird.h,
             self.ground_y,
             screen.0,
             screen.1,
         ];
-        if nums.iter().any(|v| !v.is_finite()) || self.bird.w <= 0.0 || self.bird.h <= 0.0 {
+        if nums.iter().any(|v| !v.is_finite()) || bird.w <= 0.0 || bird.h <= 0.0 {
             return Err("bird, ground_y and screen must be finite, sizes positive".into());
+        }
+        if screen.0 <= 0.0 || screen.1 <= 0.0 {
+            return Err("screen width and height must be positive".into());
         }
         if self.pipes.len() > flappy::MAX_PIPES {
             return Err(format!("at most {} pipes", flappy::MAX_PIPES));
         }
         let mut pipes = Vec::with_capacity(self.pipes.len());
         for p in &self.pipes {
-            if ![p.x, p.gap_top, p.gap_bottom, p.width]
-                .iter()
-                .all(|v| v.is_finite())
-                || p.gap_bottom <= p.gap_top
+            let top = p.gap_top.unwrap_or(f64::NEG_INFINITY);
+            let bottom = p.gap_bottom.unwrap_or(f64::INFINITY);
+            let finite_or_absent = |v: Option<f64>| v.is_none_or(f64::is_finite);
+            if !(p.x.is_finite() && p.width.is_finite())
+                || !finite_or_absent(p.gap_top)
+                || !finite_or_absent(p.gap_bottom)
+                || (p.gap_top.is_none() && p.gap_bottom.is_none())
+                || bottom <= top
                 || p.width <= 0.0
             {
-                return Err("each pipe needs finite x, width > 0 and gap_bottom > gap_top".into());
+                return Err(
+                    "each pipe needs finite x, width > 0, a gap_top or a gap_bottom, and gap_bottom > gap_top".into(),
+                );
             }
             pipes.push(PipeView {
                 x: p.x,
                 width: p.width,
-                gap_top: p.gap_top,
-                gap_bottom: p.gap_bottom,
+                gap_top: top,
+                gap_bottom: bottom,
             });
         }
         pipes.sort_by(|a, b| a.x.total_cmp(&b.x));
-        let bird = BirdBox {
-            x: self.bird.x,
-            y: self.bird.y,
-            w: self.bird.w,
-            h: self.bird.h,
-        };
-        Ok(Observation::new(
-            bird,
-            &pipes,
-            self.ground_y,
-            screen.0,
-            screen.1,
-        ))
+        // The bot's death line is `ground_y − 1` (the replicas' test).
+        let ground_y = death_y.map_or(self.ground_y, |d| d + 1.0);
+        Ok(Observation::new(bird, &pipes, ground_y, screen.0, screen.1))
+    }
+}
+
+/// What a v2 client may tell about its game (`hello` or `reset`).
+#[derive(Clone, Copy, Default)]
+struct Hints {
+    ceiling: Option<Ceiling>,
+    death_y: Option<f64>,
+}
+
+impl Hints {
+    /// Reads the hint fields of `msg` over these.
+    fn update(&mut self, msg: &Value) -> Result<(), String> {
+        if let Some(c) = msg.get("ceiling") {
+            self.ceiling = Some(match c.as_str() {
+                Some("clamp") => Ceiling::Clamp,
+                Some("none") => Ceiling::PassThrough,
+                Some("kills") => Ceiling::Kills,
+                _ => return Err("ceiling must be \"clamp\", \"none\" or \"kills\"".into()),
+            });
+        }
+        if let Some(d) = msg.get("death_y") {
+            match d.as_f64().filter(|d| d.is_finite()) {
+                Some(d) => self.death_y = Some(d),
+                None => return Err("death_y must be a finite number".into()),
+            }
+        }
+        Ok(())
     }
 }
 
@@ -147,7 +223,11 @@ struct Session {
     /// Set by `reset`; the first `obs` after it starts the game.
     pending_seed: Option<u64>,
     in_game: bool,
-    games: Vec<Value>,
+    /// Games ended so far.
+    games: u64,
+    /// The version the client asked for in `hello`.
+    version: u64,
+    hints: Hints,
 }
 
 impl Session {
@@ -164,39 +244,81 @@ impl Session {
         let kind = msg.get("type").and_then(Value::as_str).unwrap_or("");
         match kind {
             "hello" => {
-                let version = msg
-                    .get("version")
-                    .and_then(Value::as_u64)
-                    .unwrap_or(PROTOCOL_VERSION);
-                if version != PROTOCOL_VERSION {
-                    return Session::error(format!(
-                        "protocol version {version} is not supported (this server speaks {PROTOCOL_VERSION})"
-                    ));
+                let version = match msg.get("version") {
+                    None => 1,
+                    Some(v) => match v.as_u64() {
+                        Some(v @ 1..=PROTOCOL_VERSION) => v,
+                        _ => {
+                            return Session::error(format!(
+                                "protocol version {v} is not supported (this server speaks 1 to {PROTOCOL_VERSION}, as an integer)"
+                            ));
+                        }
+                    },
+                };
+                if version >= 2
+                    && let Err(e) = self.hints.update(&msg)
+                {
+                    return Session::error(e);
                 }
                 self.greeted = true;
-                json!({"type": "hello", "version": PROTOCOL_VERSION, "actions": ACTIONS,
+                self.version = version;
+                self.apply_hints();
+                json!({"type": "hello", "version": version, "actions": ACTIONS,
                        "server": format!("pbbot {}", env!("CARGO_PKG_VERSION"))})
             }
             _ if !self.greeted => Session::error("send hello first"),
             "reset" => {
-                let seed = msg
-                    .get("seed")
-                    .and_then(Value::as_u64)
-                    .unwrap_or(self.games.len() as u64);
+                let seed = match msg.get("seed") {
+                    None => self.games,
+                    Some(v) => match v.as_u64() {
+                        Some(seed) => seed,
+                        None => {
+                            return Session::error(format!(
+                                "seed must be an integer from 0 to 2^64 − 1, got {v}"
+                            ));
+                        }
+                    },
+                };
+                if self.version >= 2
+                    && let Err(e) = self.hints.update(&msg)
+                {
+                    return Session::error(e);
+                }
+                self.apply_hints();
                 self.pending_seed = Some(seed);
                 self.in_game = false;
                 json!({"type": "ready", "seed": seed})
             }
             "obs" => self.observe(msg),
             "end" => {
-                let score = msg.get("score").and_then(Value::as_u64);
-                let frames = self.agent.as_ref().map_or(0, |a| a.stats().decisions);
-                self.games.push(json!({"score": score, "frames": frames}));
+                let at_top = match msg.get("cause").map(Value::as_str) {
+                    None => false,
+                    Some(Some("ceiling")) => true,
+                    Some(Some("pipe" | "ground")) => false,
+                    Some(_) => {
+                        return Session::error("cause must be \"pipe\", \"ground\" or \"ceiling\"");
+                    }
+                };
+                if let Some(agent) = self.agent.as_mut() {
+                    agent.observer_mut().game_over(at_top);
+                }
+                self.games += 1;
                 self.in_game = false;
                 json!({"type": "ok"})
             }
+            "model" if self.version >= 2 => match &self.agent {
+                Some(agent) => json!({"type": "model", "model": agent.observer().model()}),
+                None => Session::error("no model yet: send reset and an obs first"),
+            },
             "" => Session::error("message has no \"type\""),
             other => Session::error(format!("unknown message type `{other}`")),
+        }
+    }
+
+    /// Tells the agent (if there is one yet) what the client said about its game.
+    fn apply_hints(&mut self) {
+        if let (Some(agent), Some(c)) = (self.agent.as_mut(), self.hints.ceiling) {
+            agent.observer_mut().tell_ceiling(c);
         }
     }
 
@@ -208,14 +330,18 @@ impl Session {
             Ok(o) => o,
             Err(e) => return Session::error(format!("bad obs: {e}")),
         };
-        let obs = match parsed.to_observation() {
+        let obs = match parsed.to_observation(self.hints.death_y) {
             Ok(o) => o,
             Err(e) => return Session::error(format!("bad obs: {e}")),
         };
         if let Some(seed) = self.pending_seed.take() {
             // The world's physics carries over between games of one session.
+            let fresh = self.agent.is_none();
             let agent = self.agent.get_or_insert_with(|| (self.make)());
             agent.reset(seed, &obs);
+            if fresh {
+                self.apply_hints();
+            }
             self.in_game = true;
         }
         if !self.in_game {
@@ -235,14 +361,16 @@ pub fn session(
     make: Box<dyn Fn() -> PbAgent + Sync>,
     input: impl Read,
     mut output: impl Write,
-) -> Result<Vec<Value>> {
+) -> Result<u64> {
     let mut s = Session {
         make,
         agent: None,
         greeted: false,
         pending_seed: None,
         in_game: false,
-        games: Vec::new(),
+        games: 0,
+        version: 1,
+        hints: Hints::default(),
     };
     let mut reader = BufReader::new(input);
     let mut buf = Vec::new();
@@ -290,7 +418,7 @@ pub fn serve(a: ServeArgs) -> Result<()> {
     };
     if a.stdio {
         let games = session(make()?, std::io::stdin().lock(), std::io::stdout().lock())?;
-        eprintln!("session ended after {} games", games.len());
+        eprintln!("session ended after {games} games");
         return Ok(());
     }
     let Some(addr) = &a.tcp else {
@@ -312,7 +440,7 @@ pub fn serve(a: ServeArgs) -> Result<()> {
             .unwrap_or_default();
         let reader = stream.try_clone()?;
         match session(make()?, reader, stream) {
-            Ok(games) => eprintln!("{peer}: session ended after {} games", games.len()),
+            Ok(games) => eprintln!("{peer}: session ended after {games} games"),
             Err(e) => eprintln!("{peer}: session ended: {e}"),
         }
     }

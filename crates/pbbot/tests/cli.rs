@@ -399,6 +399,121 @@ fn protocol_survives_bad_messages_and_plays_a_game() {
     );
 }
 
+#[test]
+fn protocol_v2_takes_hints_reports_the_model_and_refuses_what_v1_let_through() {
+    let mut input = String::new();
+    for bad in [
+        r#"{"type":"hello","version":"2"}"#,
+        r#"{"type":"hello","version":3}"#,
+        r#"{"type":"hello","version":2,"ceiling":"sticky"}"#,
+    ] {
+        input.push_str(bad);
+        input.push('\n');
+    }
+    input.push_str("{\"type\":\"hello\",\"version\":2,\"ceiling\":\"kills\"}\n");
+    for bad in [
+        r#"{"type":"reset","seed":-3}"#,
+        r#"{"type":"reset","seed":"abc"}"#,
+        r#"{"type":"model"}"#,
+    ] {
+        input.push_str(bad);
+        input.push('\n');
+    }
+    input.push_str("{\"type\":\"reset\",\"seed\":4}\n");
+    for bad in [
+        r#"{"type":"obs","bird":{"x":57,"y":200},"ground_y":404.48,"screen":{"w":-288,"h":512}}"#,
+        r#"{"type":"obs","bird":{"polygon":[[57,200],[91,200]]},"ground_y":404.48}"#,
+        r#"{"type":"obs","bird":{"x":57,"y":200},"pipes":[{"x":100}],"ground_y":404.48}"#,
+    ] {
+        input.push_str(bad);
+        input.push('\n');
+    }
+    // One-sided pipes and a rotated bird (its corners) are observations.
+    input.push_str(r#"{"type":"obs","bird":{"polygon":[[60,200],[90,195],[93,219],[62,225]]},"pipes":[{"x":200,"gap_bottom":300},{"x":260,"gap_top":100}],"ground_y":404.48}"#);
+    input.push('\n');
+    input.push_str("{\"type\":\"end\",\"cause\":\"lava\"}\n");
+    input.push_str("{\"type\":\"end\",\"cause\":\"pipe\"}\n");
+    input.push_str("{\"type\":\"model\"}\n");
+    let replies = serve(&input, &[]);
+    let kinds: Vec<&str> = replies
+        .iter()
+        .map(|r| r["type"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            "error", "error", "error", "hello", "error", "error", "error", "ready", "error",
+            "error", "error", "action", "error", "ok", "model"
+        ],
+        "{replies:?}"
+    );
+    assert_eq!(replies[3]["version"], 2);
+    assert!(
+        replies[0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("as an integer")
+    );
+    assert!(
+        replies[4]["message"]
+            .as_str()
+            .unwrap()
+            .contains("seed must be an integer")
+    );
+    assert!(replies[8]["message"].as_str().unwrap().contains("screen"));
+    assert_eq!(replies[14]["model"]["ceiling"], "kills", "told, not seen");
+}
+
+#[test]
+fn a_game_played_through_the_protocol_teaches_the_server_its_physics() {
+    use std::io::{BufRead, BufReader, Write};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pbbot"))
+        .args(["serve", "--stdio", "--budget-samples", "64"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut to_server = child.stdin.take().unwrap();
+    let mut from_server = BufReader::new(child.stdout.take().unwrap());
+    let mut ask = |line: &str| -> serde_json::Value {
+        to_server.write_all(line.as_bytes()).unwrap();
+        to_server.flush().unwrap();
+        let mut reply = String::new();
+        from_server.read_line(&mut reply).unwrap();
+        serde_json::from_str(&reply).unwrap()
+    };
+    assert_eq!(ask("{\"type\":\"hello\",\"version\":2}\n")["type"], "hello");
+    assert_eq!(ask("{\"type\":\"reset\",\"seed\":4}\n")["type"], "ready");
+    // A path-flap game of our env, stepped with the server's actions.
+    let mut env = flappy::Env::new(flappy::Preset::PathFlap.rules(), flappy::Limits::default());
+    let (mut obs, _) = env.reset(4);
+    for _ in 0..600 {
+        let reply = ask(&obs_line(&obs));
+        let action = flappy::Action::from_index(reply["action"].as_u64().unwrap() as usize);
+        let step = env.step(action);
+        assert!(!step.terminated, "the bot crashed: {:?}", step.info);
+        obs = step.obs;
+    }
+    let model = ask("{\"type\":\"model\"}\n");
+    assert_eq!(model["model"]["flap"]["kind"], "path", "{model}");
+    assert_eq!(
+        model["model"]["flap"]["path"].as_array().unwrap().len(),
+        7,
+        "{model}"
+    );
+    assert_eq!(
+        ask("{\"type\":\"end\",\"cause\":\"ceiling\"}\n")["type"],
+        "ok"
+    );
+    assert_eq!(
+        ask("{\"type\":\"model\"}\n")["model"]["ceiling"],
+        "kills",
+        "learned from the end"
+    );
+    drop(to_server);
+    assert!(child.wait().unwrap().success());
+}
+
 fn flappy_env() -> flappy::Env {
     flappy::Env::new(flappy::Preset::Dqn.rules(), flappy::Limits::default())
 }

@@ -330,6 +330,8 @@ pub struct Observer {
     top_moves: VecDeque<(f64, f64)>,
     /// The game said (or showed) that the top of the screen kills.
     ceiling_kills: bool,
+    /// What the game told about the top of the screen (overrides what was seen).
+    told_ceiling: Option<Ceiling>,
     /// The newest pipe seen: its x now and its gap, while it is tracked.
     newest: Option<(f64, f64)>,
     speed_samples: VecDeque<f64>,
@@ -397,6 +399,7 @@ impl Observer {
             since_flap: None,
             top_moves: VecDeque::new(),
             ceiling_kills: false,
+            told_ceiling: None,
             newest: None,
             speed_samples: VecDeque::with_capacity(HISTORY),
             spacing_samples: VecDeque::with_capacity(HISTORY),
@@ -425,6 +428,13 @@ impl Observer {
         }
     }
 
+    /// Takes the game's word for what the top of the screen does (a protocol hint); it
+    /// overrides what was seen. `Ceiling::Unknown` withdraws the hint.
+    pub fn tell_ceiling(&mut self, ceiling: Ceiling) {
+        self.told_ceiling = (ceiling != Ceiling::Unknown).then_some(ceiling);
+        self.refit();
+    }
+
     /// Frames since the bird's last flap before the latest observation (0: it flapped on
     /// that frame), None if it has not flapped this game.
     pub fn frames_since_flap(&self) -> Option<usize> {
@@ -434,7 +444,12 @@ impl Observer {
     fn observe_first(&mut self, obs: &Observation) {
         self.take_geometry(obs);
         for p in obs.pipes() {
-            self.gap_tops.push(p.gap_top);
+            if p.gap_top.is_finite() && p.gap_bottom.is_finite() {
+                if self.gap_tops.len() == HISTORY {
+                    self.gap_tops.remove(0);
+                }
+                self.gap_tops.push(p.gap_top);
+            }
         }
         self.newest = obs.pipes().last().map(|p| (p.x, p.gap_top));
         self.last = Some(*obs);
@@ -539,7 +554,8 @@ impl Observer {
                 Some(q) => push_bounded(&mut self.speed_samples, q.x - p.x),
                 None => {
                     let rightmost = prev.pipes().iter().map(|q| q.x).fold(f64::MIN, f64::max);
-                    if p.x > rightmost {
+                    // Only a pipe with both halves tells where gaps lie.
+                    if p.x > rightmost && p.gap_top.is_finite() && p.gap_bottom.is_finite() {
                         if self.gap_tops.len() == HISTORY {
                             self.gap_tops.remove(0);
                         }
@@ -690,7 +706,9 @@ impl Observer {
             .filter(|(pred, seen)| *pred < -0.5 && (seen - pred) > 0.5)
             .count();
         let free = self.top_moves.len() - clamped;
-        m.ceiling = if self.ceiling_kills {
+        m.ceiling = if let Some(told) = self.told_ceiling {
+            told
+        } else if self.ceiling_kills {
             Ceiling::Kills
         } else if clamped > free {
             Ceiling::Clamp

@@ -113,6 +113,11 @@ impl PbAgent {
     pub fn observer(&self) -> &Observer {
         &self.observer
     }
+
+    /// The observer, to tell it what the game says about itself (protocol hints).
+    pub fn observer_mut(&mut self) -> &mut Observer {
+        &mut self.observer
+    }
 }
 
 impl Agent for PbAgent {
