@@ -193,6 +193,10 @@ pub struct AgentArgs {
     /// Override: longest sampled prefix of a piloted plan after its first action (frames).
     #[arg(long)]
     pub prefix: Option<usize>,
+    /// Override: a horizon in world terms: the cap grows to the frames the fitted pipes take
+    /// to move this many spacings, where that is longer (0 = frames as given, the paper).
+    #[arg(long, value_name = "PIPES")]
+    pub horizon_pipes: Option<f64>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -272,6 +276,12 @@ impl AgentArgs {
                 );
             }
             o.prefix = p;
+        }
+        if let Some(p) = self.horizon_pipes {
+            if !(p.is_finite() && (0.0..=100.0).contains(&p)) {
+                bail!("--horizon-pipes must be a number of pipes in [0, 100], got {p}");
+            }
+            o.horizon_pipes = p;
         }
         if let Some(r) = self.refine {
             if !(0.0..=1.0).contains(&r) {
@@ -633,6 +643,7 @@ impl AgentArgs {
             refine: None,
             pilot: None,
             prefix: None,
+            horizon_pipes: None,
             round: None,
             parallel_samples: false,
         }

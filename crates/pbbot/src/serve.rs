@@ -162,9 +162,11 @@ impl ObsMsg {
             let top = p.gap_top.unwrap_or(f64::NEG_INFINITY);
             let bottom = p.gap_bottom.unwrap_or(f64::INFINITY);
             let finite_or_absent = |v: Option<f64>| v.is_none_or(f64::is_finite);
-            if !(p.x.is_finite() && p.width.is_finite())
-                || !finite_or_absent(p.gap_top)
-                || !finite_or_absent(p.gap_bottom)
+            let finite = p.x.is_finite()
+                && p.width.is_finite()
+                && finite_or_absent(p.gap_top)
+                && finite_or_absent(p.gap_bottom);
+            if !finite
                 || (p.gap_top.is_none() && p.gap_bottom.is_none())
                 || bottom <= top
                 || p.width <= 0.0
