@@ -18,6 +18,21 @@ pub const DEFAULT_PRIOR: &str = "models/prior-default.safetensors";
 /// The shipped A3C model, relative to the repository root.
 pub const DEFAULT_A3C: &str = "models/a3c-features.safetensors";
 
+/// Longest ε a decision may think (a minute; the paper's are 1.5–40 ms).
+pub const MAX_BUDGET_MS: f64 = 60_000.0;
+/// Most plans a decision may sample.
+pub const MAX_BUDGET_SAMPLES: u64 = 10_000_000;
+/// Most games one command may play.
+pub const MAX_GAMES: u64 = 1_000_000;
+
+/// Checks a count flag against its bounds (an error naming the flag otherwise).
+pub fn check_count(flag: &str, n: u64, max: u64) -> Result<()> {
+    if n == 0 || n > max {
+        bail!("{flag} must be between 1 and {max}, got {n}");
+    }
+    Ok(())
+}
+
 /// Where a shipped model is: `path` as given if it exists (or is not one of the shipped
 /// defaults); otherwise, for a default path, the copy in the repository the running binary
 /// was built in (`target/<profile>/pbbot` → the repository root), so the defaults work from
@@ -220,13 +235,17 @@ impl AgentArgs {
     pub fn budget(&self) -> Result<Budget> {
         Ok(match (self.budget_ms, self.budget_samples) {
             (Some(ms), _) => {
-                if !(ms.is_finite() && ms > 0.0) {
-                    bail!("--budget-ms must be a positive number of milliseconds, got {ms}");
+                if !(ms.is_finite() && ms > 0.0 && ms <= MAX_BUDGET_MS) {
+                    bail!(
+                        "--budget-ms must be a positive number of milliseconds up to {MAX_BUDGET_MS}, got {ms}"
+                    );
                 }
                 Budget::Millis(ms)
             }
-            (None, Some(0)) => bail!("--budget-samples must be at least 1"),
-            (None, Some(n)) => Budget::Samples(n),
+            (None, Some(n)) => {
+                check_count("--budget-samples", n, MAX_BUDGET_SAMPLES)?;
+                Budget::Samples(n)
+            }
             (None, None) => Budget::Millis(1.5),
         })
     }
@@ -438,9 +457,7 @@ pub fn evaluate(
     seed: u64,
     quiet: bool,
 ) -> Result<Summary> {
-    if games.is_empty() {
-        bail!("--games must be at least 1");
-    }
+    check_count("--games", games.end - games.start, MAX_GAMES)?;
     let rules = game.rules()?;
     let factory = agent.factory()?;
     let name = factory().name();
@@ -541,8 +558,15 @@ fn play_logged(
 }
 
 pub fn demo(a: DemoArgs) -> Result<()> {
-    if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0) {
-        bail!("--gif-seconds must be a positive number");
+    if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0 && a.gif_seconds <= 600.0) {
+        bail!("--gif-seconds must be a positive number of seconds up to 600");
+    }
+    check_count("--games", a.games, 1000)?;
+    if !(a.budget_ms.is_finite() && a.budget_ms > 0.0 && a.budget_ms <= MAX_BUDGET_MS) {
+        bail!(
+            "--budget-ms must be a positive number of milliseconds up to {MAX_BUDGET_MS}, got {}",
+            a.budget_ms
+        );
     }
     let game = GameArgs {
         preset: "dqn".into(),

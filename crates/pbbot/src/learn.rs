@@ -1,7 +1,7 @@
 //! `collect`, `train-prior` and `prior`: the PB-CNN pipeline.
 
 use crate::cli::{AgentArgs, GameArgs};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use prior::dataset::Dataset;
@@ -37,9 +37,8 @@ pub fn bar(len: u64, template: &str) -> ProgressBar {
 }
 
 pub fn collect(a: CollectArgs) -> Result<()> {
-    if a.frames == 0 {
-        bail!("--frames must be at least 1");
-    }
+    // 6.4 kB a frame: a million frames is 6.4 GB of dataset.
+    crate::cli::check_count("--frames", a.frames as u64, 1_000_000)?;
     let rules = a.game.rules()?;
     let make = a.agent.factory()?;
     let progress = bar(

@@ -115,6 +115,21 @@ fn print_written(paths: &[PathBuf], out: &std::path::Path) {
 
 fn paper(a: PaperArgs) -> Result<()> {
     let s = settings(&a);
+    crate::cli::check_count("--games", s.games, 10_000)?;
+    if let Some(f) = a.a3c_frames {
+        crate::cli::check_count("--a3c-frames", f, 1_000_000_000)?;
+    }
+    for &ms in &s.epsilons_ms {
+        if !(ms.is_finite() && ms > 0.0 && ms <= crate::cli::MAX_BUDGET_MS) {
+            bail!(
+                "--epsilons must be positive milliseconds up to {}, got {ms}",
+                crate::cli::MAX_BUDGET_MS
+            );
+        }
+    }
+    for &n in &s.sample_budgets {
+        crate::cli::check_count("--samples", n, crate::cli::MAX_BUDGET_SAMPLES)?;
+    }
     let shard = match &a.shard {
         Some(x) => Shard::parse(x).map_err(anyhow::Error::msg)?,
         None => Shard::all(),

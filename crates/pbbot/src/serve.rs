@@ -218,8 +218,8 @@ impl Hints {
 }
 
 /// One session's state.
-struct Session {
-    make: Box<dyn Fn() -> PbAgent + Sync>,
+struct Session<'a> {
+    make: &'a (dyn Fn() -> PbAgent + Sync),
     agent: Option<PbAgent>,
     greeted: bool,
     /// Set by `reset`; the first `obs` after it starts the game.
@@ -232,7 +232,7 @@ struct Session {
     hints: Hints,
 }
 
-impl Session {
+impl Session<'_> {
     fn error(message: impl Into<String>) -> Value {
         json!({"type": "error", "message": message.into()})
     }
@@ -360,7 +360,7 @@ impl Session {
 
 /// Serves one session from `input` to `output` until EOF.
 pub fn session(
-    make: Box<dyn Fn() -> PbAgent + Sync>,
+    make: &(dyn Fn() -> PbAgent + Sync),
     input: impl Read,
     mut output: impl Write,
 ) -> Result<u64> {
@@ -413,13 +413,21 @@ pub fn session(
 }
 
 pub fn serve(a: ServeArgs) -> Result<()> {
-    let make = || -> Result<Box<dyn Fn() -> PbAgent + Sync>> {
-        a.agent
-            .pb_maker()?
-            .context("serve needs a planner agent: --agent pb-uniform or pb-cnn")
-    };
+    if a.agent.agent == "pb-cnn" {
+        // The protocol carries positions, not the frames φ(s) the CNN reads; playing on
+        // would silently be PB-Uniform.
+        bail!(
+            "serve cannot run pb-cnn: the protocol sends positions, not the frames its CNN reads (use --agent pb-uniform)"
+        );
+    }
+    // Every flag and file is checked once, before the first client: a session cannot fail
+    // on them later.
+    let make = a
+        .agent
+        .pb_maker()?
+        .context("serve needs a planner agent: --agent pb-uniform")?;
     if a.stdio {
-        let games = session(make()?, std::io::stdin().lock(), std::io::stdout().lock())?;
+        let games = session(&*make, std::io::stdin().lock(), std::io::stdout().lock())?;
         eprintln!("session ended after {games} games");
         return Ok(());
     }
@@ -433,6 +441,8 @@ pub fn serve(a: ServeArgs) -> Result<()> {
             Ok(s) => s,
             Err(e) => {
                 eprintln!("connection failed: {e}");
+                // Out of file descriptors or similar: do not spin.
+                std::thread::sleep(std::time::Duration::from_millis(50));
                 continue;
             }
         };
@@ -440,8 +450,15 @@ pub fn serve(a: ServeArgs) -> Result<()> {
             .peer_addr()
             .map(|p| p.to_string())
             .unwrap_or_default();
-        let reader = stream.try_clone()?;
-        match session(make()?, reader, stream) {
+        // A connection that cannot be served ends, never the server.
+        let reader = match stream.try_clone() {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("{peer}: cannot serve: {e}");
+                continue;
+            }
+        };
+        match session(&*make, reader, stream) {
             Ok(games) => eprintln!("{peer}: session ended after {games} games"),
             Err(e) => eprintln!("{peer}: session ended: {e}"),
         }

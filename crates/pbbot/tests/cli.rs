@@ -109,6 +109,43 @@ fn bad_flags_and_files_are_one_line_errors() {
     fails_with(&["eval", "--budget-ms=nan"], "--budget-ms");
     fails_with(&["eval", "--budget-samples", "0"], "--budget-samples");
     fails_with(&["eval", "--games", "0"], "--games");
+    // Numbers that pass as numbers but would panic, never end or exhaust memory.
+    fails_with(&["eval", "--budget-ms", "1e300"], "--budget-ms");
+    fails_with(
+        &["eval", "--budget-samples", "18446744073709551615"],
+        "--budget-samples",
+    );
+    fails_with(&["eval", "--games", "1000000000000"], "--games");
+    fails_with(
+        &[
+            "eval",
+            "--games",
+            "2",
+            "--first-game",
+            "18446744073709551615",
+        ],
+        "--first-game",
+    );
+    fails_with(&["demo", "--games", "0"], "--games");
+    fails_with(
+        &["serve", "--stdio", "--agent", "pb-cnn"],
+        "cannot run pb-cnn",
+    );
+    fails_with(&["demo", "--budget-ms", "1e300"], "--budget-ms");
+    fails_with(
+        &[
+            "collect",
+            "--out",
+            "/tmp/never.bin",
+            "--frames",
+            "1000000000000",
+        ],
+        "--frames",
+    );
+    fails_with(
+        &["experiment", "paper", "--games", "100000000000"],
+        "--games",
+    );
     fails_with(&["eval", "--preset", "mario"], "unknown preset `mario`");
     fails_with(
         &["eval", "--physics", "/no/such/file.toml"],
