@@ -14,12 +14,17 @@ use planner::agent::PbAgent;
 use serde::Deserialize;
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpListener;
+use std::net::{TcpListener, TcpStream};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The newest protocol version this server speaks (it also speaks every older one).
 pub const PROTOCOL_VERSION: u64 = 2;
 /// Longest accepted message, in bytes.
 pub const MAX_LINE: usize = 1 << 20;
+/// Most TCP sessions served at once; a client beyond them gets one error line.
+pub const MAX_SESSIONS: usize = 16;
+/// A TCP session that sends nothing for this long is closed.
+pub const SESSION_IDLE: std::time::Duration = std::time::Duration::from_secs(60);
 const ACTIONS: [&str; 2] = ["idle", "flap"];
 
 #[derive(Args)]
@@ -29,7 +34,8 @@ pub struct ServeArgs {
     /// Serve one session on standard input / output.
     #[arg(long, conflicts_with = "tcp")]
     pub stdio: bool,
-    /// Listen on this address (e.g. 127.0.0.1:7878); sessions are served one at a time.
+    /// Listen on this address (e.g. 127.0.0.1:7878); up to 16 sessions are served at once,
+    /// each closed after 60 s without a message.
     #[arg(long, value_name = "ADDR")]
     pub tcp: Option<String>,
 }
@@ -436,32 +442,57 @@ pub fn serve(a: ServeArgs) -> Result<()> {
     };
     let listener = TcpListener::bind(addr).with_context(|| format!("cannot listen on {addr}"))?;
     eprintln!("listening on {}", listener.local_addr()?);
-    for stream in listener.incoming() {
-        let stream = match stream {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("connection failed: {e}");
-                // Out of file descriptors or similar: do not spin.
-                std::thread::sleep(std::time::Duration::from_millis(50));
+    let open = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for stream in listener.incoming() {
+            let mut stream = match stream {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("connection failed: {e}");
+                    // Out of file descriptors or similar: do not spin.
+                    std::thread::sleep(std::time::Duration::from_millis(50));
+                    continue;
+                }
+            };
+            let peer = stream
+                .peer_addr()
+                .map(|p| p.to_string())
+                .unwrap_or_default();
+            if open.fetch_add(1, Ordering::SeqCst) >= MAX_SESSIONS {
+                open.fetch_sub(1, Ordering::SeqCst);
+                eprintln!("{peer}: refused, {MAX_SESSIONS} sessions open");
+                let busy = Session::error(format!(
+                    "server busy: {MAX_SESSIONS} sessions are open, try again later"
+                ));
+                let _ = stream.set_write_timeout(Some(std::time::Duration::from_secs(1)));
+                let _ = writeln!(stream, "{busy}");
                 continue;
             }
-        };
-        let peer = stream
-            .peer_addr()
-            .map(|p| p.to_string())
-            .unwrap_or_default();
-        // A connection that cannot be served ends, never the server.
-        let reader = match stream.try_clone() {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("{peer}: cannot serve: {e}");
-                continue;
-            }
-        };
-        match session(&*make, reader, stream) {
-            Ok(games) => eprintln!("{peer}: session ended after {games} games"),
-            Err(e) => eprintln!("{peer}: session ended: {e}"),
+            let (make, open) = (&make, &open);
+            scope.spawn(move || {
+                serve_connection(&**make, stream, &peer);
+                open.fetch_sub(1, Ordering::SeqCst);
+            });
         }
-    }
+    });
     Ok(())
+}
+
+/// One TCP session; whatever happens to it ends only it.
+fn serve_connection(make: &(dyn Fn() -> PbAgent + Sync), stream: TcpStream, peer: &str) {
+    if let Err(e) = stream.set_read_timeout(Some(SESSION_IDLE)) {
+        eprintln!("{peer}: cannot serve: {e}");
+        return;
+    }
+    let reader = match stream.try_clone() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{peer}: cannot serve: {e}");
+            return;
+        }
+    };
+    match session(make, reader, stream) {
+        Ok(games) => eprintln!("{peer}: session ended after {games} games"),
+        Err(e) => eprintln!("{peer}: session ended: {e}"),
+    }
 }

@@ -646,3 +646,33 @@ fn train_a3c_writes_model_and_curve_resumes_and_evaluates() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_silent_tcp_client_does_not_block_the_others() {
+    use std::io::{BufRead, BufReader, Write};
+    let mut server = Command::new(env!("CARGO_BIN_EXE_pbbot"))
+        .args(["serve", "--tcp", "127.0.0.1:0", "--budget-samples", "16"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut log = BufReader::new(server.stderr.take().unwrap());
+    let mut line = String::new();
+    log.read_line(&mut line).unwrap();
+    let addr = line.trim().strip_prefix("listening on ").unwrap().to_string();
+    // One client that says nothing, one that stops half-way through a line.
+    let _silent = std::net::TcpStream::connect(&addr).unwrap();
+    let mut half = std::net::TcpStream::connect(&addr).unwrap();
+    half.write_all(b"{\"type\":\"hel").unwrap();
+    let working = std::net::TcpStream::connect(&addr).unwrap();
+    working
+        .set_read_timeout(Some(std::time::Duration::from_secs(10)))
+        .unwrap();
+    let mut to = working.try_clone().unwrap();
+    let mut from = BufReader::new(working);
+    to.write_all(b"{\"type\":\"hello\",\"version\":2}\n").unwrap();
+    let mut reply = String::new();
+    from.read_line(&mut reply).expect("served while others hang");
+    assert!(reply.contains("\"hello\""), "{reply}");
+    server.kill().unwrap();
+    let _ = server.wait();
+}

@@ -6,6 +6,12 @@
 //! stream that plays one game session at 30 fps × speed and sends each frame as JSON;
 //! `POST /control` steers a session (flap, pause, step, speed). A slow or closed client only
 //! blocks or ends its own thread; bad requests get a 400 with a reason and a log line.
+//!
+//! Bounds: at most [`MAX_CONNECTIONS`] connections at once (more get a 503), a request head
+//! must arrive whole within [`HEAD_DEADLINE`], accept errors back off instead of spinning, and
+//! a request whose `Host` is not an address of this server (a DNS-rebinding page) or whose
+//! `Origin` is another site's (any page the user visits) is refused with a 403: only the page
+//! this server sends may start games or flap.
 
 pub mod humans;
 pub mod session;
@@ -15,6 +21,7 @@ use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -24,6 +31,11 @@ pub const INDEX_HTML: &str = include_str!("../assets/index.html");
 /// Largest request head and body we read.
 const MAX_HEAD: usize = 16 * 1024;
 const MAX_BODY: usize = 64 * 1024;
+/// Most connections served at once (each holds a thread; a game stream holds one for as long
+/// as it plays).
+pub const MAX_CONNECTIONS: usize = 64;
+/// Time a client has to send a whole request head and body.
+pub const HEAD_DEADLINE: Duration = Duration::from_secs(10);
 
 /// Server settings.
 #[derive(Clone, Debug)]
@@ -43,6 +55,17 @@ pub struct Server {
     config: Config,
     players: Players,
     sessions: Mutex<HashMap<String, Arc<Mutex<Controls>>>>,
+    /// Connections being served now.
+    open: AtomicUsize,
+}
+
+/// Counts a connection while it is served.
+struct Slot<'a>(&'a AtomicUsize);
+
+impl Drop for Slot<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
 }
 
 impl Server {
@@ -52,6 +75,7 @@ impl Server {
             config,
             players,
             sessions: Mutex::new(HashMap::new()),
+            open: AtomicUsize::new(0),
         })
     }
 
@@ -61,21 +85,44 @@ impl Server {
         }
     }
 
-    /// Accepts connections forever, one thread each.
+    /// Accepts connections forever, one thread each, at most [`MAX_CONNECTIONS`] at once.
     pub fn serve(self: &Arc<Self>, listener: TcpListener) {
+        let bound = listener.local_addr().ok();
         for stream in listener.incoming() {
-            match stream {
-                Ok(s) => {
-                    let server = Arc::clone(self);
-                    std::thread::spawn(move || server.handle(s));
+            let mut stream = match stream {
+                Ok(s) => s,
+                Err(e) => {
+                    // Out of file descriptors, say: wait for some to close instead of spinning.
+                    self.log(&format!("accept failed: {e}"));
+                    std::thread::sleep(Duration::from_millis(50));
+                    continue;
                 }
-                Err(e) => self.log(&format!("accept failed: {e}")),
+            };
+            if self.open.fetch_add(1, Ordering::SeqCst) >= MAX_CONNECTIONS {
+                self.open.fetch_sub(1, Ordering::SeqCst);
+                self.log("refused a connection: too many open");
+                let _ = stream.set_write_timeout(Some(Duration::from_secs(1)));
+                let _ = respond(
+                    &mut stream,
+                    503,
+                    "application/json",
+                    &error_json("too many connections; try again"),
+                );
+                continue;
+            }
+            let server = Arc::clone(self);
+            let spawned = std::thread::Builder::new().spawn(move || {
+                let _slot = Slot(&server.open);
+                server.handle(stream, bound);
+            });
+            if let Err(e) = spawned {
+                // The closure (and its slot) was dropped with the failed spawn.
+                self.log(&format!("cannot start a thread: {e}"));
             }
         }
     }
 
-    fn handle(&self, mut stream: TcpStream) {
-        let _ = stream.set_read_timeout(Some(Duration::from_secs(10)));
+    fn handle(&self, mut stream: TcpStream, bound: Option<std::net::SocketAddr>) {
         let request = match read_request(&mut stream) {
             Ok(r) => r,
             Err(e) => {
@@ -85,6 +132,11 @@ impl Server {
             }
         };
         self.log(&format!("{} {}", request.method, request.path));
+        if let Err(e) = check_sender(&request, bound) {
+            self.log(&format!("refused {} {}: {e}", request.method, request.path));
+            let _ = respond(&mut stream, 403, "application/json", &error_json(&e));
+            return;
+        }
         let result = match (request.method.as_str(), request.path.as_str()) {
             ("GET", "/") | ("GET", "/index.html") => {
                 respond(&mut stream, 200, "text/html; charset=utf-8", INDEX_HTML)
@@ -204,6 +256,61 @@ struct Request {
     path: String,
     query: HashMap<String, String>,
     body: Vec<u8>,
+    /// The `Host` and `Origin` headers, if sent.
+    host: Option<String>,
+    origin: Option<String>,
+}
+
+/// Refuses requests from pages that are not ours: a `Host` that names this server by anything
+/// but an IP address or `localhost` on its port is DNS rebinding; an `Origin` other than the
+/// host asked is another site's page. Requests without `Origin` (curl, tests) pass.
+fn check_sender(request: &Request, bound: Option<std::net::SocketAddr>) -> Result<(), String> {
+    let Some(host) = request.host.as_deref() else {
+        return Err("a Host header is required".into());
+    };
+    let (name, port) = match host.rsplit_once(':') {
+        Some((n, p)) if !n.ends_with(']') || host.starts_with('[') => (n, p.parse::<u16>().ok()),
+        _ => (host, Some(80)),
+    };
+    let name = name.trim_start_matches('[').trim_end_matches(']');
+    let is_ours = (name.eq_ignore_ascii_case("localhost")
+        || name.parse::<std::net::IpAddr>().is_ok())
+        && bound.is_none_or(|b| port == Some(b.port()));
+    if !is_ours {
+        return Err(format!("Host `{host}` is not this server"));
+    }
+    if let Some(origin) = request.origin.as_deref() {
+        let same = origin
+            .strip_prefix("http://")
+            .is_some_and(|o| o.trim_end_matches('/').eq_ignore_ascii_case(host));
+        if !same {
+            return Err(format!("requests from `{origin}` are not accepted"));
+        }
+    }
+    Ok(())
+}
+
+/// Reads from a stream until a deadline: every read waits at most the time left, so a client
+/// that trickles bytes cannot hold the connection past it.
+struct Deadline<'a> {
+    stream: &'a TcpStream,
+    until: std::time::Instant,
+}
+
+impl Read for Deadline<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let left = self
+            .until
+            .saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::TimedOut,
+                "the request took too long to arrive",
+            ));
+        }
+        self.stream.set_read_timeout(Some(left))?;
+        (&mut &*self.stream).read(buf)
+    }
 }
 
 fn error_json(message: &str) -> String {
@@ -214,8 +321,10 @@ fn respond(stream: &mut TcpStream, code: u16, kind: &str, body: &str) -> std::io
     let reason = match code {
         200 => "OK",
         400 => "Bad Request",
+        403 => "Forbidden",
         404 => "Not Found",
         405 => "Method Not Allowed",
+        503 => "Service Unavailable",
         _ => "Error",
     };
     let head = format!(
@@ -262,7 +371,10 @@ pub fn parse_query(q: &str) -> HashMap<String, String> {
 }
 
 fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
-    let mut reader = BufReader::new(stream.try_clone().map_err(|e| e.to_string())?);
+    let mut reader = BufReader::new(Deadline {
+        stream,
+        until: std::time::Instant::now() + HEAD_DEADLINE,
+    });
     let mut head = Vec::new();
     loop {
         let mut line = Vec::new();
@@ -290,13 +402,19 @@ fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
         _ => return Err(format!("malformed request line `{first}`")),
     };
     let mut length = 0usize;
+    let (mut host, mut origin) = (None, None);
     for l in lines {
         if let Some((k, v)) = l.split_once(':') {
-            if k.trim().eq_ignore_ascii_case("content-length") {
+            let k = k.trim();
+            if k.eq_ignore_ascii_case("content-length") {
                 length = v
                     .trim()
                     .parse()
                     .map_err(|_| "bad Content-Length".to_string())?;
+            } else if k.eq_ignore_ascii_case("host") {
+                host = Some(v.trim().to_string());
+            } else if k.eq_ignore_ascii_case("origin") {
+                origin = Some(v.trim().to_string());
             }
         }
     }
@@ -318,5 +436,7 @@ fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
         path,
         query,
         body,
+        host,
+        origin,
     })
 }

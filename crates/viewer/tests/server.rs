@@ -23,10 +23,24 @@ fn start(humans: PathBuf) -> String {
     addr
 }
 
+/// `raw` with a `Host` header naming the server, as a browser would send (`Host: x` stands
+/// for it; a request that names another host keeps it).
+fn with_host(raw: &str, addr: &str) -> String {
+    if raw.contains("\r\nHost: x\r\n") {
+        return raw.replace("\r\nHost: x\r\n", &format!("\r\nHost: {addr}\r\n"));
+    }
+    match raw.split_once("\r\n") {
+        Some((first, rest)) if !raw.contains("\r\nHost:") => {
+            format!("{first}\r\nHost: {addr}\r\n{rest}")
+        }
+        _ => raw.to_string(),
+    }
+}
+
 fn request(addr: &str, raw: &str) -> (u16, String) {
     let mut s = TcpStream::connect(addr).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    s.write_all(raw.as_bytes()).unwrap();
+    s.write_all(with_host(raw, addr).as_bytes()).unwrap();
     let mut out = String::new();
     let _ = s.read_to_string(&mut out);
     let code = out
@@ -52,7 +66,7 @@ fn post(addr: &str, body: &str) -> (u16, String) {
 fn stream(addr: &str, query: &str) -> BufReader<TcpStream> {
     let mut s = TcpStream::connect(addr).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    write!(s, "GET /stream?{query} HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    write!(s, "GET /stream?{query} HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
     let mut r = BufReader::new(s);
     let mut line = String::new();
     r.read_line(&mut line).unwrap();
@@ -232,4 +246,85 @@ fn a_human_game_through_the_protocol_records_a_result_line() {
         (Some(12), Some(1))
     );
     let _ = std::fs::remove_file(&file);
+}
+
+#[test]
+fn pages_of_other_sites_and_rebound_names_are_refused() {
+    let addr = start(temp("origin"));
+    let port = addr.rsplit_once(':').unwrap().1;
+    let control = r#"{"session":"none","cmd":"flap"}"#;
+    for (headers, want) in [
+        (format!("Host: {addr}"), 404),
+        (format!("Host: localhost:{port}"), 404),
+        (format!("Host: {addr}\r\nOrigin: http://{addr}"), 404),
+        (format!("Host: evil.example:{port}"), 403),
+        (format!("Host: {addr}\r\nOrigin: http://evil.example"), 403),
+        ("Host: 127.0.0.1:1".to_string(), 403),
+    ] {
+        let raw = format!(
+            "POST /control HTTP/1.1\r\n{headers}\r\nContent-Length: {}\r\n\r\n{control}",
+            control.len()
+        );
+        let (code, body) = request(&addr, &raw);
+        assert_eq!(code, want, "{headers}: {body}");
+    }
+    let (code, _) = request(
+        &addr,
+        &format!(
+            "GET /stream?session=h&agent=human HTTP/1.1\r\nHost: {addr}\r\nOrigin: http://evil.example\r\n\r\n"
+        ),
+    );
+    assert_eq!(code, 403, "a foreign page cannot start a human game");
+}
+
+#[test]
+fn a_trickling_client_is_cut_off_and_others_are_served_meanwhile() {
+    let addr = start(temp("slow"));
+    let mut slow = TcpStream::connect(&addr).unwrap();
+    slow.set_read_timeout(Some(Duration::from_secs(30)))
+        .unwrap();
+    let started = std::time::Instant::now();
+    // One byte a second, never finishing the head.
+    let mut cut = false;
+    for b in "GET / HTTP/1.1\r\nX-Slow: aaaaaaaaaaaaaaaaaaaaaaaaaa".bytes() {
+        if slow.write_all(&[b]).is_err() {
+            cut = true;
+            break;
+        }
+        assert_eq!(request(&addr, "GET /config HTTP/1.1\r\n\r\n").0, 200);
+        std::thread::sleep(Duration::from_millis(500));
+        if started.elapsed() > viewer::HEAD_DEADLINE + Duration::from_secs(3) {
+            break;
+        }
+    }
+    let mut reply = String::new();
+    let _ = slow.read_to_string(&mut reply);
+    assert!(
+        cut || reply.contains("400"),
+        "the server waited on a trickling head: {reply:?}"
+    );
+    assert!(started.elapsed() < viewer::HEAD_DEADLINE + Duration::from_secs(5));
+}
+
+#[test]
+fn connections_beyond_the_cap_get_503_and_the_server_stays_up() {
+    let addr = start(temp("cap"));
+    // Idle connections that never send a byte hold their slots.
+    let idle: Vec<TcpStream> = (0..viewer::MAX_CONNECTIONS)
+        .map(|_| TcpStream::connect(&addr).unwrap())
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let (code, _) = request(&addr, "GET /config HTTP/1.1\r\n\r\n");
+    assert_eq!(code, 503);
+    drop(idle);
+    // Their threads notice the close and free the slots.
+    let mut code = 0;
+    for _ in 0..50 {
+        code = request(&addr, "GET /config HTTP/1.1\r\n\r\n").0;
+        if code == 200 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert_eq!(code, 200);
 }
