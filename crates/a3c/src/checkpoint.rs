@@ -138,13 +138,15 @@ pub fn save_pixels(
     write(path, &bytes, &meta)
 }
 
-fn tensor_f32(st: &SafeTensors, name: &str, len: usize) -> Result<Vec<f32>, String> {
+/// The tensor `name` as f32s; its dtype and whole shape must be as expected (a transposed
+/// matrix has the right size and the wrong meaning).
+fn tensor_f32(st: &SafeTensors, name: &str, shape: &[usize]) -> Result<Vec<f32>, String> {
     let t = st
         .tensor(name)
         .map_err(|_| format!("tensor `{name}` is missing"))?;
-    if t.dtype() != Dtype::F32 || t.shape().iter().product::<usize>() != len {
+    if t.dtype() != Dtype::F32 || t.shape() != shape {
         return Err(format!(
-            "tensor `{name}` has dtype {:?} and shape {:?}",
+            "tensor `{name}` has dtype {:?} and shape {:?}, expected F32 {shape:?}",
             t.dtype(),
             t.shape()
         ));
@@ -194,15 +196,15 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
             let template = Mlp::new(meta.input_len, meta.config.hidden, 0.5, 0);
             let mut params = Vec::with_capacity(template.params().len());
             for (layer, shape, _) in template.layers() {
-                params.extend(tensor_f32(&st, layer, shape.iter().product()).map_err(corrupt)?);
+                params.extend(tensor_f32(&st, layer, &shape).map_err(corrupt)?);
             }
             let net =
                 Mlp::from_params(meta.input_len, meta.config.hidden, params).map_err(corrupt)?;
             let mut optimizer = net.optimizer(&meta.config);
             let n = net.params().len();
-            let square = tensor_f32(&st, "optimizer.square", n).map_err(corrupt)?;
+            let square = tensor_f32(&st, "optimizer.square", &[n]).map_err(corrupt)?;
             let mean = match st.tensor("optimizer.mean") {
-                Ok(_) => Some(tensor_f32(&st, "optimizer.mean", n).map_err(corrupt)?),
+                Ok(_) => Some(tensor_f32(&st, "optimizer.mean", &[n]).map_err(corrupt)?),
                 Err(_) => None,
             };
             let steps = info

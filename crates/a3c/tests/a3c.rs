@@ -254,6 +254,36 @@ fn feature_checkpoint_round_trips_weights_optimizer_and_counters() {
     std::fs::write(&junk, b"not a model").unwrap();
     assert!(checkpoint::load(&junk).is_err());
     assert!(checkpoint::load(&dir.join("missing.safetensors")).is_err());
+    // A weight matrix with the right number of elements in the wrong shape (transposed) is
+    // refused too: it would load and play nonsense.
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let tensors: Vec<(String, Vec<usize>, Vec<u8>)> = st
+        .tensors()
+        .into_iter()
+        .map(|(name, view)| {
+            let mut shape = view.shape().to_vec();
+            if name == "fc1.weight" {
+                shape.reverse();
+            }
+            (name, shape, view.data().to_vec())
+        })
+        .collect();
+    let views: Vec<(String, safetensors::tensor::TensorView)> = tensors
+        .iter()
+        .map(|(n, shape, data)| {
+            let v =
+                safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data)
+                    .unwrap();
+            (n.clone(), v)
+        })
+        .collect();
+    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+    let transposed = safetensors::serialize(views, header.metadata().clone()).unwrap();
+    std::fs::write(&path, transposed).unwrap();
+    let e = checkpoint::load(&path)
+        .err()
+        .expect("a transposed tensor must not load");
+    assert!(e.contains("fc1.weight"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -325,6 +325,30 @@ fn collect_then_train_a_tiny_prior() {
     let csv = std::fs::read_to_string(model.with_extension("loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2, "{csv}");
     assert!(model.with_extension("json").exists());
+    // No held-out set, no model: what this program writes must load.
+    let none = dir.join("none.safetensors");
+    let train = |heldout: &str| {
+        [
+            "train-prior",
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            none.to_str().unwrap(),
+            "--epochs",
+            "1",
+            "--delta",
+            "5",
+            "--heldout",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([heldout.to_string()])
+        .collect::<Vec<_>>()
+    };
+    let args = train("0");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    fails_with(&args, "held-out fraction");
+    assert!(!none.exists());
 }
 
 /// Runs `pbbot serve --stdio` on `input` lines and returns the reply lines.
@@ -658,7 +682,11 @@ fn a_silent_tcp_client_does_not_block_the_others() {
     let mut log = BufReader::new(server.stderr.take().unwrap());
     let mut line = String::new();
     log.read_line(&mut line).unwrap();
-    let addr = line.trim().strip_prefix("listening on ").unwrap().to_string();
+    let addr = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap()
+        .to_string();
     // One client that says nothing, one that stops half-way through a line.
     let _silent = std::net::TcpStream::connect(&addr).unwrap();
     let mut half = std::net::TcpStream::connect(&addr).unwrap();
@@ -669,9 +697,11 @@ fn a_silent_tcp_client_does_not_block_the_others() {
         .unwrap();
     let mut to = working.try_clone().unwrap();
     let mut from = BufReader::new(working);
-    to.write_all(b"{\"type\":\"hello\",\"version\":2}\n").unwrap();
+    to.write_all(b"{\"type\":\"hello\",\"version\":2}\n")
+        .unwrap();
     let mut reply = String::new();
-    from.read_line(&mut reply).expect("served while others hang");
+    from.read_line(&mut reply)
+        .expect("served while others hang");
     assert!(reply.contains("\"hello\""), "{reply}");
     server.kill().unwrap();
     let _ = server.wait();

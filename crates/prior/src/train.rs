@@ -97,7 +97,10 @@ fn split(ds: &Dataset, targets: &[Target], fraction: f64, seed: u64) -> (Vec<Tar
     let games = ds.frames.last().map_or(0, |f| f.game as usize + 1);
     let mut order: Vec<usize> = (0..games).collect();
     order.shuffle(&mut Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x5EED));
-    let held = ((games as f64 * fraction).round() as usize).min(games.saturating_sub(1));
+    // At least one game held out whenever there are two.
+    let held = ((games as f64 * fraction).round() as usize)
+        .max(1)
+        .min(games.saturating_sub(1));
     let heldout_games: std::collections::HashSet<usize> = order[..held].iter().copied().collect();
     targets
         .iter()
@@ -172,13 +175,22 @@ pub fn train(
             "the learning rate must be a positive number".into(),
         ));
     }
-    if !(0.0..1.0).contains(&config.heldout_fraction) {
+    // A checkpoint records its held-out loss, and a model this program wrote must load: no
+    // held-out set, no model.
+    if !(config.heldout_fraction > 0.0 && config.heldout_fraction < 1.0) {
         return Err(TrainError::Invalid(
-            "the held-out fraction must be in [0, 1)".into(),
+            "the held-out fraction must be in (0, 1): the held-out loss is how a model is judged"
+                .into(),
         ));
     }
     let targets = ds.targets(config.delta);
     let (train_pairs, heldout) = split(ds, &targets, config.heldout_fraction, config.seed);
+    if heldout.is_empty() {
+        return Err(TrainError::Invalid(format!(
+            "no held-out pairs: the recording has {} game(s); record at least 2 (more frames, or an agent that dies)",
+            ds.frames.last().map_or(0, |f| f.game as usize + 1)
+        )));
+    }
     if train_pairs.is_empty() {
         return Err(TrainError::Invalid(format!(
             "no training pairs: every window of Δ = {} frames ends in a crash or the data is too short",
