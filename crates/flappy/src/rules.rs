@@ -530,10 +530,10 @@ impl Rules {
                 format!("must be in 1..={MAX_PIPES}"),
             ));
         }
-        let on_screen = ((self.spawn_x.max(self.screen_width) + self.pipe_width)
+        let on_screen = (((self.spawn_x.max(self.screen_width) + self.pipe_width)
             / self.pipe_spacing)
-            .ceil() as usize
-            + 2;
+            .ceil() as usize)
+            .saturating_add(2);
         if on_screen > MAX_PIPES {
             return Err(invalid(
                 "pipe_spacing",
@@ -569,6 +569,7 @@ impl Rules {
 
     /// The number of distinct gap-top values.
     pub fn gap_top_choices(&self) -> u64 {
-        ((self.gap_top_max - self.gap_top_min) / self.gap_top_step + 1e-9).floor() as u64 + 1
+        (((self.gap_top_max - self.gap_top_min) / self.gap_top_step + 1e-9).floor() as u64)
+            .saturating_add(1)
     }
 }

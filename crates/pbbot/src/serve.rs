@@ -496,3 +496,103 @@ fn serve_connection(make: &(dyn Fn() -> PbAgent + Sync), stream: TcpStream, peer
         Err(e) => eprintln!("{peer}: session ended: {e}"),
     }
 }
+
+#[cfg(test)]
+mod fuzz {
+    //! Protocol lines from a hostile client: every line gets exactly one JSON reply, and the
+    //! session goes on serving.
+
+    use super::*;
+    use planner::agent::UniformPrior;
+    use planner::{Budget, Options};
+    use proptest::prelude::*;
+
+    fn agent() -> PbAgent {
+        PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: 1.0 }),
+            Options::improved(),
+            Budget::Samples(4),
+        )
+    }
+
+    /// Feeds `lines` and returns the replies; a well-formed game line must still work after.
+    fn replies(lines: &[String]) -> Vec<Value> {
+        let make = || agent();
+        let mut input = String::from("{\"type\":\"hello\",\"version\":2}\n");
+        for l in lines {
+            input.push_str(&l.replace('\n', " "));
+            input.push('\n');
+        }
+        input.push_str("{\"type\":\"reset\",\"seed\":1}\n");
+        input.push_str("{\"type\":\"obs\",\"bird\":{\"x\":57,\"y\":200},\"ground_y\":404.48}\n");
+        let mut out = Vec::new();
+        session(&make, input.as_bytes(), &mut out).unwrap();
+        String::from_utf8(out)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    }
+
+    /// A valid message of each kind, to mutate.
+    const SEEDS: [&str; 6] = [
+        r#"{"type":"hello","version":2,"ceiling":"kills","death_y":390}"#,
+        r#"{"type":"reset","seed":7}"#,
+        r#"{"type":"obs","bird":{"x":57,"y":244,"w":34,"h":24},"pipes":[{"x":288,"gap_top":130,"gap_bottom":230,"width":52}],"ground_y":404.48,"screen":{"w":288,"h":512}}"#,
+        r#"{"type":"obs","bird":{"polygon":[[60,200],[90,195],[93,219]]},"pipes":[{"x":200,"gap_bottom":300}],"ground_y":404.48}"#,
+        r#"{"type":"end","score":3,"cause":"pipe"}"#,
+        r#"{"type":"model"}"#,
+    ];
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+        #[test]
+        fn mutated_messages_get_one_reply_each_and_the_session_goes_on(
+            picks in proptest::collection::vec((0usize..6, 0usize..400, 0u8..3, "[ -~]{0,8}"), 1..6),
+        ) {
+            let lines: Vec<String> = picks
+                .iter()
+                .map(|(i, at, kind, insert)| {
+                    let mut b = SEEDS[*i].as_bytes().to_vec();
+                    let at = at % b.len();
+                    match kind {
+                        0 => b[at] = insert.bytes().next().unwrap_or(b'9'),
+                        1 => b.truncate(at),
+                        _ => b.splice(at..at, insert.bytes()).for_each(drop),
+                    }
+                    String::from_utf8_lossy(&b).into_owned()
+                })
+                .collect();
+            let r = replies(&lines);
+            // Blank lines are not messages (and get no reply).
+            let messages = lines.iter().filter(|l| !l.trim().is_empty()).count();
+            prop_assert_eq!(r.len(), messages + 3);
+            prop_assert_eq!(&r[r.len() - 1]["type"], "action", "{:?}", r);
+        }
+
+        #[test]
+        fn numbers_at_the_edges_are_values_or_errors(
+            x in prop_oneof![Just(f64::MAX), Just(-f64::MAX), Just(1e308), Just(-0.0), -1e6f64..1e6],
+            field in 0usize..8,
+        ) {
+            let fields = ["x", "y", "w", "h", "ground_y", "gap_top", "gap_bottom", "width"];
+            let f = fields[field];
+            let mut msg: Value = serde_json::from_str(SEEDS[2]).unwrap();
+            match f {
+                "x" | "y" | "w" | "h" => msg["bird"][f] = json!(x),
+                "ground_y" => msg[f] = json!(x),
+                _ => msg["pipes"][0][f] = json!(x),
+            }
+            let lines = vec![
+                r#"{"type":"reset","seed":2}"#.to_string(),
+                msg.to_string(),
+                msg.to_string(),
+            ];
+            let r = replies(&lines);
+            prop_assert_eq!(r.len(), lines.len() + 3);
+            prop_assert!(r[2]["type"] == "action" || r[2]["type"] == "error", "{:?}", r[2]);
+        }
+    }
+}

@@ -217,9 +217,9 @@ impl Dataset {
         for (i, w) in self.frames.windows(2).enumerate() {
             let same_game = w[1].game == w[0].game;
             let ok = if same_game {
-                w[1].t == w[0].t + 1 && !w[0].crashed
+                Some(w[1].t) == w[0].t.checked_add(1) && !w[0].crashed
             } else {
-                w[1].game == w[0].game + 1 && w[1].t == 0
+                Some(w[1].game) == w[0].game.checked_add(1) && w[1].t == 0
             };
             if !ok {
                 return Err(format!("frame {} does not follow frame {i}", i + 1));
@@ -227,6 +227,10 @@ impl Dataset {
         }
         if self.frames[0].t != 0 {
             return Err("the first frame must have t = 0".into());
+        }
+        // Games are numbered from 0 (training sizes its split by the last game's number).
+        if self.frames[0].game != 0 {
+            return Err("the first frame must be of game 0".into());
         }
         for (i, f) in self.frames.iter().enumerate() {
             if usize::from(f.action) >= Action::COUNT || !f.bird_y.is_finite() {

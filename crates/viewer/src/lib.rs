@@ -375,10 +375,15 @@ fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
         stream,
         until: std::time::Instant::now() + HEAD_DEADLINE,
     });
+    parse_request(&mut reader)
+}
+
+/// Parses one request (head and body) from `reader`.
+fn parse_request(reader: &mut impl BufRead) -> Result<Request, String> {
     let mut head = Vec::new();
     loop {
         let mut line = Vec::new();
-        let n = (&mut reader)
+        let n = (&mut *reader)
             .take((MAX_HEAD - head.len()) as u64 + 1)
             .read_until(b'\n', &mut line)
             .map_err(|e| e.to_string())?;
@@ -439,4 +444,52 @@ fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
         host,
         origin,
     })
+}
+
+#[cfg(test)]
+mod fuzz {
+    //! Request bytes from a hostile client: a request or an error, never a panic.
+
+    use super::*;
+    use proptest::prelude::*;
+
+    const GOOD: &[u8] = b"POST /control?x=%41+b&y HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nOrigin: http://127.0.0.1:8080\r\nContent-Length: 28\r\n\r\n{\"session\":\"s\",\"cmd\":\"flap\"}";
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+        #[test]
+        fn random_bytes_are_a_request_or_an_error(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
+            let _ = parse_request(&mut &bytes[..]);
+        }
+
+        #[test]
+        fn mutated_requests_are_a_request_or_an_error(
+            at in 0usize..200, kind in 0u8..3,
+            insert in prop_oneof![
+                Just(b"99999999999999999999".to_vec()), Just(b"%".to_vec()), Just(b"%zz".to_vec()),
+                Just(b"\r\n".to_vec()), Just(b":".to_vec()), Just(vec![0xff]),
+                proptest::collection::vec(any::<u8>(), 0..6),
+            ],
+        ) {
+            let mut b = GOOD.to_vec();
+            let at = at % b.len();
+            match kind {
+                0 => b[at] = insert.first().copied().unwrap_or(b'x'),
+                1 => b.truncate(at),
+                _ => b.splice(at..at, insert.iter().copied()).for_each(drop),
+            }
+            if let Ok(r) = parse_request(&mut &b[..]) {
+                let _ = check_sender(&r, None);
+            }
+        }
+    }
+
+    #[test]
+    fn the_good_request_parses() {
+        let r = parse_request(&mut &GOOD[..]).unwrap();
+        assert_eq!((r.method.as_str(), r.path.as_str()), ("POST", "/control"));
+        assert_eq!(r.query["x"], "A b");
+        assert!(check_sender(&r, None).is_ok());
+    }
 }
