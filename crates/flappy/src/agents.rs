@@ -152,3 +152,16 @@ impl Agent for FlapEvery {
         a
     }
 }
+
+/// A hand-written rule, not a bot: flap whenever the bird's top edge is below a point 14 px
+/// above where its bottom would touch the next gap's lower pipe. Good enough to pass pipes
+/// for many frames on the default rules, so benchmarks and tests can watch pipes move.
+pub fn hover(obs: &Observation) -> Action {
+    let next = obs.pipes().iter().find(|p| p.x + p.width > obs.bird.x);
+    let target = next.map_or(250.0, |p| p.gap_bottom - obs.bird.h - 14.0);
+    if obs.bird.y > target {
+        Action::Flap
+    } else {
+        Action::Idle
+    }
+}

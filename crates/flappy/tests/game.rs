@@ -8,18 +8,7 @@ fn dqn() -> Env {
     Env::new(Preset::Dqn.rules(), Limits::default())
 }
 
-/// A hand-written controller that keeps the bird just above the next gap's bottom; good
-/// enough to pass pipes for many frames, so pipe dynamics can be observed.
-fn hover(obs: &Observation) -> Action {
-    let bird = obs.bird;
-    let next = obs.pipes().iter().find(|p| p.x + p.width > bird.x);
-    let target = next.map_or(250.0, |p| p.gap_bottom - bird.h - 14.0);
-    if bird.y > target {
-        Action::Flap
-    } else {
-        Action::Idle
-    }
-}
+use flappy::agents::hover;
 
 #[test]
 fn flap_sets_velocity_and_skips_gravity() {

@@ -49,15 +49,7 @@ fn rate(repeats: usize, mut f: impl FnMut() -> u64) -> f64 {
 }
 
 /// A keep-alive policy so the env runs long games without crashing early.
-fn hover(obs: &flappy::Observation) -> Action {
-    let next = obs.pipes().iter().find(|p| p.x + p.width > obs.bird.x);
-    let target = next.map_or(250.0, |p| p.gap_bottom - obs.bird.h - 14.0);
-    if obs.bird.y > target {
-        Action::Flap
-    } else {
-        Action::Idle
-    }
-}
+use flappy::agents::hover;
 
 fn env_steps(n: u64) -> u64 {
     let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
