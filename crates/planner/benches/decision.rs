@@ -2,12 +2,13 @@
 //! the hot loop shows in one command: `cargo bench -p planner`. (`pbbot bench` reports the
 //! throughput figures of the README; this is the regression check.)
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use flappy::agents::hover;
 use flappy::{Env, Limits, Preset};
 use physics::Observer;
 use planner::flappy_sim::FlappySim;
 use planner::{Budget, Options, decide};
+use std::hint::black_box;
 
 /// The bird a second into a game, pipes on screen, the physics fitted.
 fn mid_game(opts: &Options) -> FlappySim {
