@@ -11,6 +11,9 @@
 //! * [`checkpoint`]: safetensors files with our metadata, written atomically.
 //! * [`agent`]: a trained network as a [`flappy::agents::Agent`] (greedy or sampling).
 
+// Library code reports errors; the few `expect`s left state an invariant in their message.
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod agent;
 pub mod checkpoint;
 pub mod conv;

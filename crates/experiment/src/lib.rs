@@ -8,6 +8,9 @@
 //! settings changed is played again. [`merge`] unions shard folders; [`finish`] turns
 //! complete stages into CSV/JSON tables, PNG/SVG charts and `report.md`.
 
+// Library code reports errors; the few `expect`s left state an invariant in their message.
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod charts;
 pub mod gif;
 pub mod report;

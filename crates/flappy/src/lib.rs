@@ -17,6 +17,9 @@
 //! assert_eq!(step.obs.bird.y, 235.0); // a flap sets the velocity to −9
 //! ```
 
+// Library code reports errors; the few `expect`s left state an invariant in their message.
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod agents;
 pub mod arena;
 mod game;

@@ -19,6 +19,8 @@ use thiserror::Error;
 pub const MAX_PIPES: usize = 8;
 /// Longest `flap_path`.
 pub const MAX_FLAP_PATH: usize = 64;
+/// Largest magnitude of any number in [`Rules`] (px, px per frame, rewards).
+pub const MAX_EXTENT: f64 = 10_000.0;
 
 /// How pipes enter the screen after the initial ones.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -450,6 +452,15 @@ impl Rules {
                 return Err(invalid(name, format!("must be > 0, got {value}")));
             }
         }
+        // Every length and speed within a screen of a sane size (renderers allocate by it).
+        for (name, value) in fields {
+            if value.abs() > MAX_EXTENT {
+                return Err(invalid(
+                    name,
+                    format!("must be within ±{MAX_EXTENT}, got {value}"),
+                ));
+            }
+        }
         for (name, value) in [
             ("flap_noise_std", self.flap_noise_std),
             ("gravity_noise_std", self.gravity_noise_std),
@@ -468,10 +479,14 @@ impl Rules {
                     format!("a path flap needs 1..={MAX_FLAP_PATH} moves"),
                 ));
             }
-            if let Some(bad) = self.flap_path.iter().find(|d| !d.is_finite()) {
+            if let Some(bad) = self
+                .flap_path
+                .iter()
+                .find(|d| !(d.is_finite() && d.abs() <= MAX_EXTENT))
+            {
                 return Err(invalid(
                     "flap_path",
-                    format!("moves must be finite numbers, got {bad}"),
+                    format!("moves must be finite numbers within ±{MAX_EXTENT}, got {bad}"),
                 ));
             }
             if self.flap_path[0] >= 0.0 {

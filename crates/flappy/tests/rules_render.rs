@@ -98,6 +98,8 @@ fn bad_configs_name_the_field() {
         ("pipe_spacing = 10", "`pipe_spacing`"),
         ("gap_top_max = 50", "`gap_top_max`"),
         ("ceiling = \"sticky\"", "invalid physics file test.toml"),
+        ("screen_height = 1e12", "`screen_height`"),
+        ("gravity = 1e300", "`gravity`"),
         ("flap_mode = \"path\"", "`flap_path`"),
         ("flap_mode = \"path\"\nflap_path = [3, -1]", "`flap_path`"),
         ("flap_mode = \"path\"\nflap_path = [-1, -1]", "climbs only"),

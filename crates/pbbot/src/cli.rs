@@ -24,6 +24,8 @@ pub const MAX_BUDGET_MS: f64 = 60_000.0;
 pub const MAX_BUDGET_SAMPLES: u64 = 10_000_000;
 /// Most games one command may play.
 pub const MAX_GAMES: u64 = 1_000_000;
+/// Most worker threads (`--threads`).
+pub const MAX_THREADS: usize = 1024;
 
 /// Checks a count flag against its bounds (an error naming the flag otherwise).
 pub fn check_count(flag: &str, n: u64, max: u64) -> Result<()> {
@@ -477,7 +479,9 @@ pub fn evaluate(
 fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
     match threads {
         None => Ok(f()),
-        Some(0) => bail!("--threads must be at least 1"),
+        Some(n) if n == 0 || n > MAX_THREADS => {
+            bail!("--threads must be between 1 and {MAX_THREADS}, got {n}")
+        }
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
             Ok(pool.install(f))

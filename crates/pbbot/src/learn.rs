@@ -142,6 +142,8 @@ impl Progress for Bars {
 }
 
 pub fn train_prior(a: TrainArgs) -> Result<()> {
+    // Δ frames of future actions per target: beyond a minute of play it means nothing.
+    crate::cli::check_count("--delta", a.delta as u64, 1800)?;
     let ds = Dataset::load(&a.data)?;
     let config = TrainConfig {
         delta: a.delta,

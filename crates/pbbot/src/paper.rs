@@ -139,7 +139,10 @@ fn paper(a: PaperArgs) -> Result<()> {
     let run = || experiment::run(&s, &a.out, shard, &bars);
     let used = match a.threads {
         None => run(),
-        Some(0) => bail!("--threads must be at least 1"),
+        Some(n) if n == 0 || n > crate::cli::MAX_THREADS => bail!(
+            "--threads must be between 1 and {}, got {n}",
+            crate::cli::MAX_THREADS
+        ),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()?

@@ -127,6 +127,8 @@ fn bad_flags_and_files_are_one_line_errors() {
         "--first-game",
     );
     fails_with(&["demo", "--games", "0"], "--games");
+    fails_with(&["eval", "--threads", "100000"], "--threads");
+    fails_with(&["experiment", "paper", "--threads", "100000"], "--threads");
     fails_with(
         &["serve", "--stdio", "--agent", "pb-cnn"],
         "cannot run pb-cnn",

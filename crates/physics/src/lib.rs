@@ -17,6 +17,9 @@
 //! heights (used to imagine pipes not yet on screen). Until enough frames are seen, each
 //! quantity falls back to a weak generic default and [`FittedModel::defaults_in_use`] says so.
 
+// Library code reports errors; the few `expect`s left state an invariant in their message.
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 use flappy::Observation;
 use serde::Serialize;
 use std::collections::VecDeque;

@@ -22,6 +22,9 @@
 //! Flappy Bird with a [`physics::FittedModel`], and [`agent`] wraps everything as a
 //! [`flappy::agents::Agent`].
 
+// Library code reports errors; the few `expect`s left state an invariant in their message.
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod agent;
 pub mod flappy_sim;
 pub mod record;

@@ -8,6 +8,9 @@
 //!   on load.
 //! * [`CnnPrior`]: the trained network as the planner's [`planner::agent::Prior`].
 
+// Library code reports errors; the few `expect`s left state an invariant in their message.
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod checkpoint;
 pub mod dataset;
 pub mod figure2;

@@ -13,6 +13,9 @@
 //! `Origin` is another site's (any page the user visits) is refused with a 403: only the page
 //! this server sends may start games or flap.
 
+// Library code reports errors; the few `expect`s left state an invariant in their message.
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod humans;
 pub mod session;
 
