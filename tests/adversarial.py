@@ -88,20 +88,29 @@ def serve_probes():
         p.kill()
 
 
-def session_seconds(frames):
+def session_length_probe():
+    """One session of 15,000 frames: the frames late in it must not cost more than early ones
+    (every per-session history is bounded). Both windows lie past the observer's 1024-frame
+    history, so they compare steady states."""
+    import threading
+    frames = 15000
     lines = ['{"type":"hello","version":1}\n', '{"type":"reset","seed":1}\n']
     lines += [obs_line(t) for t in range(frames)]
-    t0 = time.time()
-    out = subprocess.run([BIN, "serve", "--stdio", "--budget-samples", "8"], input="".join(lines),
-                         capture_output=True, text=True, check=True).stdout
-    assert out.count('"type":"action"') == frames, out[-300:]
-    return time.time() - t0
-
-
-def session_length_probe():
-    short, long_ = session_seconds(400), session_seconds(4000)
-    assert long_ <= 10 * short, f"10x the frames took {long_ / short:.1f}x the time"
-    print(f"serve: 10x the frames took {long_ / short:.1f}x the time (<= 10): ok")
+    p = subprocess.Popen([BIN, "serve", "--stdio", "--budget-samples", "64"], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    feeder = threading.Thread(target=lambda: (p.stdin.write("".join(lines)), p.stdin.close()))
+    feeder.start()
+    stamps = []
+    for line in p.stdout:
+        if '"type":"action"' in line:
+            stamps.append(time.perf_counter())
+    feeder.join()
+    p.wait()
+    assert len(stamps) == frames, len(stamps)
+    early = stamps[3000] - stamps[1500]
+    late = stamps[frames - 1] - stamps[frames - 1501]
+    assert late <= 1.5 * early, f"late frames cost {late / early:.2f}x the early ones"
+    print(f"serve: frames 13,500-15,000 of a session cost {late / early:.2f}x frames 1,500-3,000 (<= 1.5): ok")
 
 
 def watch_probes():
