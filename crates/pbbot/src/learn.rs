@@ -1,7 +1,7 @@
 //! `collect`, `train-prior` and `prior`: the PB-CNN pipeline.
 
 use crate::cli::{AgentArgs, GameArgs};
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use prior::dataset::Dataset;
@@ -142,6 +142,12 @@ impl Progress for Bars {
 }
 
 pub fn train_prior(a: TrainArgs) -> Result<()> {
+    if !(a.heldout > 0.0 && a.heldout < 1.0) {
+        bail!(
+            "--heldout must be a fraction in (0, 1), got {}: the held-out loss is how a prior is judged",
+            a.heldout
+        );
+    }
     // Δ frames of future actions per target: beyond a minute of play it means nothing.
     crate::cli::check_count("--delta", a.delta as u64, 1800)?;
     let ds = Dataset::load(&a.data)?;

@@ -349,7 +349,7 @@ fn collect_then_train_a_tiny_prior() {
     };
     let args = train("0");
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    fails_with(&args, "held-out fraction");
+    fails_with(&args, "--heldout");
     assert!(!none.exists());
 }
 

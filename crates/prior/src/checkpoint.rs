@@ -17,6 +17,12 @@ pub const FORMAT: &str = "pbbot-prior";
 /// The checkpoint format's version.
 pub const VERSION: u32 = 1;
 
+/// Reads a loss that JSON stores as `null` when it is NaN (no held-out set), so every
+/// checkpoint this program writes loads.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// What a checkpoint says about itself.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Meta {
@@ -41,6 +47,8 @@ pub struct Meta {
     /// Mean training loss of the last epoch.
     pub train_loss: f64,
     /// Held-out loss after the last epoch.
+    /// (NaN, written as `null`, when training held nothing out.)
+    #[serde(deserialize_with = "nan_if_null")]
     pub heldout_loss: f64,
     /// `git rev-parse HEAD` when it was written (or "unknown").
     pub git_revision: String,

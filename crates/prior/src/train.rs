@@ -97,9 +97,9 @@ fn split(ds: &Dataset, targets: &[Target], fraction: f64, seed: u64) -> (Vec<Tar
     let games = ds.frames.last().map_or(0, |f| f.game as usize + 1);
     let mut order: Vec<usize> = (0..games).collect();
     order.shuffle(&mut Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x5EED));
-    // At least one game held out whenever there are two.
+    // At least one game held out whenever there are two and anything is to be held out.
     let held = ((games as f64 * fraction).round() as usize)
-        .max(1)
+        .max(usize::from(fraction > 0.0))
         .min(games.saturating_sub(1));
     let heldout_games: std::collections::HashSet<usize> = order[..held].iter().copied().collect();
     targets
@@ -175,17 +175,15 @@ pub fn train(
             "the learning rate must be a positive number".into(),
         ));
     }
-    // A checkpoint records its held-out loss, and a model this program wrote must load: no
-    // held-out set, no model.
-    if !(config.heldout_fraction > 0.0 && config.heldout_fraction < 1.0) {
+    // 0 holds nothing out (benchmarks); the checkpoint then records a NaN loss, which loads.
+    if !(0.0..1.0).contains(&config.heldout_fraction) {
         return Err(TrainError::Invalid(
-            "the held-out fraction must be in (0, 1): the held-out loss is how a model is judged"
-                .into(),
+            "the held-out fraction must be in [0, 1)".into(),
         ));
     }
     let targets = ds.targets(config.delta);
     let (train_pairs, heldout) = split(ds, &targets, config.heldout_fraction, config.seed);
-    if heldout.is_empty() {
+    if config.heldout_fraction > 0.0 && heldout.is_empty() {
         return Err(TrainError::Invalid(format!(
             "no held-out pairs: the recording has {} game(s); record at least 2 (more frames, or an agent that dies)",
             ds.frames.last().map_or(0, |f| f.game as usize + 1)
