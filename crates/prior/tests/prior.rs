@@ -160,6 +160,20 @@ fn training_lowers_the_loss_and_checkpoints_round_trip() {
     let ya: Vec<f32> = a.forward(x()).into_data().try_to_vec().unwrap();
     let yb: Vec<f32> = b.forward(x()).into_data().try_to_vec().unwrap();
     assert_eq!(ya, yb);
+    // A checkpoint with nothing held out (NaN loss, stored as null) loads too.
+    let nan = dir.join("nan.safetensors");
+    let nan_meta = checkpoint::Meta {
+        heldout_loss: f64::NAN,
+        ..meta.clone()
+    };
+    checkpoint::save(&a, &nan_meta, &nan).unwrap();
+    assert!(
+        checkpoint::load(&nan, &device)
+            .unwrap()
+            .1
+            .heldout_loss
+            .is_nan()
+    );
     let dir2 = tmp("resave");
     let out2 = dir2.join("q.safetensors");
     checkpoint::save(&a, &meta, &out2).unwrap();
