@@ -28,14 +28,19 @@ def connect(addr, timeout=10):
 
 
 def http(addr, raw, timeout=10):
+    """The status code, or 0 if the server closed the connection without one (it refuses
+    connections beyond its cap at once, and may reset them)."""
     s = connect(addr, timeout)
-    s.sendall(raw.encode())
     data = b""
-    while True:
-        chunk = s.recv(65536)
-        if not chunk:
-            break
-        data += chunk
+    try:
+        s.sendall(raw.encode())
+        while True:
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            data += chunk
+    except ConnectionResetError:
+        pass
     s.close()
     return int(data.split()[1]) if data else 0
 
@@ -122,7 +127,7 @@ def watch_probes():
         # 200 connections at once: beyond the cap they get 503, and afterwards all is well.
         burst = [connect(addr) for _ in range(200)]
         time.sleep(0.5)
-        assert http(addr, ok) in (200, 503)
+        assert http(addr, ok) in (0, 200, 503)
         for s in burst:
             s.close()
         deadline = time.time() + 15
