@@ -329,27 +329,18 @@ fn collect_then_train_a_tiny_prior() {
     assert!(model.with_extension("json").exists());
     // No held-out set, no model: what this program writes must load.
     let none = dir.join("none.safetensors");
-    let train = |heldout: &str| {
-        [
+    fails_with(
+        &[
             "train-prior",
             "--data",
             data.to_str().unwrap(),
             "--out",
             none.to_str().unwrap(),
-            "--epochs",
-            "1",
-            "--delta",
-            "5",
             "--heldout",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .chain([heldout.to_string()])
-        .collect::<Vec<_>>()
-    };
-    let args = train("0");
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    fails_with(&args, "--heldout");
+            "0",
+        ],
+        "--heldout",
+    );
     assert!(!none.exists());
 }
 
