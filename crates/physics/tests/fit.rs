@@ -5,21 +5,20 @@ use physics::{Ceiling, EffectKind, Observer};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// Plays `frames` frames with a controller that keeps the bird mid-screen (flapping at random
-/// when low) and feeds an observer; restarts the game after a crash, as a bot would.
-fn observe(rules: Rules, frames: usize, seed: u64) -> Observer {
+/// Plays `frames` frames with `controller` feeding an observer; restarts the game after a
+/// crash, as a bot would.
+fn observe_with(
+    rules: Rules,
+    frames: usize,
+    seed: u64,
+    mut controller: impl FnMut(&flappy::Observation) -> Action,
+) -> Observer {
     let mut env = Env::new(rules, Limits::default());
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let (mut obs, _) = env.reset(seed);
     let mut observer = Observer::new();
     observer.new_game(&obs);
     for t in 0..frames {
-        let low = obs.bird.y > 200.0;
-        let action = if low && rng.random_bool(0.4) {
-            Action::Flap
-        } else {
-            Action::Idle
-        };
+        let action = controller(&obs);
         let step = env.step(action);
         observer.observe(action.index(), &step.obs);
         obs = step.obs;
@@ -29,6 +28,18 @@ fn observe(rules: Rules, frames: usize, seed: u64) -> Observer {
         }
     }
     observer
+}
+
+/// A controller that keeps the bird mid-screen, flapping at random when low.
+fn observe(rules: Rules, frames: usize, seed: u64) -> Observer {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    observe_with(rules, frames, seed, |obs| {
+        if obs.bird.y > 200.0 && rng.random_bool(0.4) {
+            Action::Flap
+        } else {
+            Action::Idle
+        }
+    })
 }
 
 fn close(what: &str, got: f64, want: f64, tol: f64) {
@@ -137,27 +148,15 @@ fn the_ceiling_is_deadly_until_seen_and_a_death_there_says_kills() {
 /// Plays `frames` frames of a controller that flaps when the bird is below a point just above
 /// the next gap's bottom (it passes pipes, so pipe dynamics can be seen), feeding an observer.
 fn observe_hovering(rules: Rules, frames: usize, seed: u64) -> Observer {
-    let mut env = Env::new(rules, Limits::default());
-    let (mut obs, _) = env.reset(seed);
-    let mut observer = Observer::new();
-    observer.new_game(&obs);
-    for t in 0..frames {
+    observe_with(rules, frames, seed, |obs| {
         let next = obs.pipes().iter().find(|p| p.x + p.width > obs.bird.x);
         let target = next.map_or(250.0, |p| p.gap_bottom - obs.bird.h - 20.0);
-        let action = if obs.bird.y > target {
+        if obs.bird.y > target {
             Action::Flap
         } else {
             Action::Idle
-        };
-        let step = env.step(action);
-        observer.observe(action.index(), &step.obs);
-        obs = step.obs;
-        if step.terminated || step.truncated {
-            (obs, _) = env.reset(seed + t as u64);
-            observer.new_game(&obs);
         }
-    }
-    observer
+    })
 }
 
 #[test]
