@@ -5,7 +5,8 @@
 # the noisy-flap and noisy-gravity physics (20 games, N = 256, capped at 300 pipes; NOISES
 # picks the physics).
 # Usage: bash bench/robust-table.sh [table|ablation] [PBBOT_BINARY]
-# Environment: GAMES, CAP, SAMPLES; ONLY="name ..." runs just those rows (e.g. "flap-noise").
+# Environment: GAMES, CAP, SAMPLES; ONLY="name ..." runs just those rows (e.g. "flap-noise");
+# THREADS=n plays n games at a time (default: all cores; results do not depend on it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what=${1:-table}
@@ -15,6 +16,8 @@ games=${GAMES:-20}
 cap=${CAP:-1000}
 samples=${SAMPLES:-1024}
 only=${ONLY:-}
+threads=()
+[ -n "${THREADS:-}" ] && threads=(--threads "$THREADS")
 run() {
   local name=$1; shift
   if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
@@ -22,7 +25,7 @@ run() {
   [ -s "$file" ] && { echo "have $file"; return; }
   echo "== $name"
   "$bin" eval --agent pb-uniform --budget-samples "$samples" --games "$games" --seed 0 \
-    --max-score "$cap" "$@" --json --out "$file"
+    --max-score "$cap" "${threads[@]}" "$@" --json --out "$file"
 }
 if [ "$what" = ablation ]; then
   samples=${SAMPLES:-256} cap=${CAP:-300}

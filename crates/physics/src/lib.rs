@@ -31,6 +31,9 @@ pub const HISTORY: usize = 1024;
 pub const MIN_IDLE: usize = 3;
 /// Flaps needed before the flap effect is trusted.
 pub const MIN_FLAPS: usize = 2;
+/// Before "adds" can be tested, flaps are taken to set the velocity when their moves agree
+/// this well (sd over |mean|).
+const SET_AGREEMENT: f64 = 0.1;
 /// Longest path (frames) a flap is fitted as.
 pub const MAX_PATH: usize = 32;
 /// Flaps seen at a frame offset before that offset can join a path (two per held-out fold).
@@ -326,6 +329,10 @@ pub struct Observer {
     /// Best estimate of the bird's current velocity.
     velocity: f64,
     transitions: VecDeque<Transition>,
+    /// Flap moves whose entering velocity was unknown (a game's first move, or the first after
+    /// a boundary): evidence for "the flap sets" only, the latest [`HISTORY`]. A bot that
+    /// flaps on its first frame learns its flap a flap sooner.
+    set_only_flaps: VecDeque<f64>,
     /// Frames since the last flap before the latest frame (None: no flap this game).
     since_flap: Option<usize>,
     /// Moves that ended at the top of the screen: (predicted y, observed y), the latest
@@ -399,6 +406,7 @@ impl Observer {
             last_u: None,
             velocity: 0.0,
             transitions: VecDeque::with_capacity(HISTORY),
+            set_only_flaps: VecDeque::new(),
             since_flap: None,
             top_moves: VecDeque::new(),
             ceiling_kills: false,
@@ -500,6 +508,11 @@ impl Observer {
                     u,
                     offset,
                 });
+            } else if action == 1 {
+                if self.set_only_flaps.len() == HISTORY {
+                    self.set_only_flaps.pop_front();
+                }
+                self.set_only_flaps.push_back(u);
             }
             self.velocity = u;
             self.last_u = Some(u);
@@ -656,22 +669,38 @@ impl Observer {
         // The flap: "sets" vs "adds", whichever leaves the smaller residual; a path when the
         // frames after it follow one better than they follow gravity.
         let flaps = || self.transitions.iter().filter(|t| t.action == 1);
-        let set = Estimate::from_samples(flaps().map(|t| t.u));
+        let set_tested = Estimate::from_samples(flaps().map(|t| t.u));
+        let set_all = Estimate::from_samples(
+            flaps()
+                .map(|t| t.u)
+                .chain(self.set_only_flaps.iter().copied()),
+        );
         let add = Estimate::from_samples(flaps().map(|t| t.u - t.u_prev));
-        match (set, add) {
-            (Some(set), Some(add)) if set.n >= MIN_FLAPS => {
-                let (kind, gamma) = if path_len > 1 {
-                    (EffectKind::Path, set)
-                } else if set.std <= add.std {
-                    (EffectKind::Set, set)
-                } else {
-                    (EffectKind::Add, add)
+        let kind = match (set_tested, add) {
+            (Some(set), Some(add)) if add.n >= MIN_FLAPS => Some(if path_len > 1 {
+                EffectKind::Path
+            } else if set.std <= add.std {
+                EffectKind::Set
+            } else {
+                EffectKind::Add
+            }),
+            // Too few flaps to test "adds": flaps that set one velocity every time are
+            // evidence enough to stop guessing.
+            _ => set_all
+                .filter(|s| s.n >= MIN_FLAPS && s.std <= SET_AGREEMENT * s.mean.abs())
+                .map(|_| EffectKind::Set),
+        };
+        match (kind, set_all) {
+            (Some(kind), Some(set)) => {
+                let gamma = match (kind, add) {
+                    (EffectKind::Add, Some(add)) => add,
+                    _ => set,
                 };
                 m.flap = ActionEffect {
                     kind,
                     gamma,
-                    residual_set: set.std,
-                    residual_add: add.std,
+                    residual_set: set_tested.map_or(f64::NAN, |e| e.std),
+                    residual_add: add.map_or(f64::NAN, |e| e.std),
                     path: Vec::new(),
                     residual_path: f64::NAN,
                     residual_gravity_in_path: f64::NAN,

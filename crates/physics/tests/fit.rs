@@ -287,3 +287,36 @@ fn defaults_are_reported_until_data_arrives() {
         o.model().defaults_in_use
     );
 }
+
+/// Flaps on frames 0 and `second` (idle between) and returns the observer.
+fn flap_at_start_and(rules: Rules, second: usize) -> Observer {
+    let mut frame = 0;
+    observe_with(rules, second + 1, 3, |_| {
+        frame += 1;
+        if frame == 1 || frame == second + 1 {
+            Action::Flap
+        } else {
+            Action::Idle
+        }
+    })
+}
+
+#[test]
+fn a_first_frame_flap_counts_for_setting_only() {
+    // The first move's entering velocity is unknown, so it cannot test "adds"; two flaps
+    // that set the same velocity are still evidence enough to drop the default.
+    let rules = Rules {
+        flap_velocity: -10.0,
+        ..Preset::Dqn.rules()
+    };
+    let m = flap_at_start_and(rules, 11).model().clone();
+    assert!(!m.defaults_in_use.contains(&"flap"), "{m}");
+    assert_eq!(m.flap.kind, EffectKind::Set);
+    close("flap", m.flap.gamma.mean, -10.0, 1e-9);
+    // A thrust adds: its two first flaps (from rest, then falling) disagree as "sets", so
+    // the fit keeps guessing rather than call it a set.
+    let m = flap_at_start_and(Preset::Thrust.rules(), 14)
+        .model()
+        .clone();
+    assert!(m.defaults_in_use.contains(&"flap"), "{m}");
+}

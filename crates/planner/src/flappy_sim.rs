@@ -20,7 +20,7 @@
 use crate::sampling::{FastRng, gaussian, uniform};
 use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};
 use flappy::{Observation, splitmix64};
-use physics::{EffectKind, FittedModel, Observer};
+use physics::{EffectKind, Estimate, FittedModel, Observer};
 use rand::Rng;
 
 /// Most imagined (off-screen) pipes one rollout can reach.
@@ -145,13 +145,21 @@ fn aims(bands: &[Band], beyond: (f64, f64), rise: f64, window: usize) -> Vec<(f6
     out
 }
 
-/// The spread (sd, px) the fitted noise gives the bird's height `t` frames after the last
-/// flap: the flap's own spread carried for t frames, plus gravity's random walk integrated
-/// twice.
+/// The spread (sd, px) of the bird's height `t` frames after the last flap: the noise the fit
+/// measured (the flap's spread carried for t frames, gravity's random walk integrated twice)
+/// plus what the fit is unsure of (the standard error of each mean, which shifts every frame
+/// alike: a velocity offset for the flap, an acceleration for gravity), so a model fitted from
+/// few frames plans with more room and one fitted from many with its noise alone.
 fn height_spread(model: &FittedModel, t: f64) -> f64 {
+    let known = |e: &Estimate| {
+        let se = e.std_error();
+        if se.is_finite() { se } else { 0.0 }
+    };
     let flap = model.flap.gamma.std * t;
     let gravity = model.idle.gamma.std * (t * t * t / 3.0).sqrt();
-    (flap * flap + gravity * gravity).sqrt()
+    let flap_mean = known(&model.flap.gamma) * t;
+    let gravity_mean = known(&model.idle.gamma) * t * (t + 1.0) / 2.0;
+    (flap * flap + gravity * gravity + flap_mean * flap_mean + gravity_mean * gravity_mean).sqrt()
 }
 
 /// The clearance margin for a bird that last flapped `i` frames ago (index i): z ·
@@ -388,5 +396,45 @@ impl Simulator for FlappySim {
         let below = (hi - s.y) * inv[1.min(inv.len() - 1)];
         let room = above.min(below);
         if room < 1.0 { room } else { CLEAR }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A measured model with flap N(−9, 0.3) and gravity N(1, 0.1), each from `n` frames.
+    fn noisy_model(n: usize) -> FittedModel {
+        let mut model = Observer::new().model().clone();
+        model.defaults_in_use.clear();
+        model.flap.gamma = Estimate {
+            mean: -9.0,
+            std: 0.3,
+            n,
+        };
+        model.idle.gamma = Estimate {
+            mean: 1.0,
+            std: 0.1,
+            n,
+        };
+        model.gap_size = 1000.0;
+        model
+    }
+
+    #[test]
+    fn a_fit_from_few_frames_plans_with_more_room() {
+        let margin = |n| clearance_margins(&noisy_model(n), 2.0, 21)[10];
+        // Noise alone at t = 10: sqrt((0.3·10)² + 0.1²·10³/3) = 3.512, times z = 2.
+        let noise_only = 2.0 * (9.0f64 + 1000.0 / 300.0).sqrt();
+        assert!((margin(usize::MAX / 2) - noise_only).abs() < 1e-6);
+        // n = 5: the errors of the means add 0.3/√5·10 and 0.1/√5·55 in quadrature.
+        let few = 2.0 * (9.0 + 1000.0 / 300.0 + 1.8 + 0.002 * 3025.0f64).sqrt();
+        assert!((margin(5) - few).abs() < 1e-9, "{} vs {few}", margin(5));
+        assert!(margin(5) > margin(50) && margin(50) > margin(5000));
+        // A noiseless fit is certain: no margin however few its frames.
+        let mut exact = noisy_model(3);
+        exact.flap.gamma.std = 0.0;
+        exact.idle.gamma.std = 0.0;
+        assert_eq!(clearance_margins(&exact, 2.0, 21)[10], 0.0);
     }
 }
