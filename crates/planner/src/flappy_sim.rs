@@ -82,9 +82,11 @@ pub struct FlappySim {
     /// Where the current real path stands ([`BirdState::path_next`] at the start).
     path_next: usize,
     ceiling_clamp: bool,
-    /// The bird's top edge must stay at or below this (0 if the top of the screen is, or may
-    /// be, deadly; −∞ otherwise).
-    ceiling_lo: f64,
+    /// No path flap and no impulse noise: a step is a select between two velocities.
+    exact_impulses: bool,
+    /// Some clearance margin is positive: without one, every step that does not crash is
+    /// clear, and the margin arithmetic is skipped.
+    margined: bool,
     /// Per future step, the range of heights (top edge) the pilot may aim at: the gap of the
     /// next pipe the bird will be in, less one flap's rise at the top, so a flap at the aim
     /// clears the upper pipe ([`Options::pilot`]); None without a pilot.
@@ -94,6 +96,13 @@ pub struct FlappySim {
 /// Lowest and highest aim of the pilot, as fractions of its range: a spread of aims gives the
 /// planner different ways through the same pipes.
 const AIM_RANGE: (f64, f64) = (0.1, 0.9);
+
+/// `x.min(cap)` for numbers that are never NaN: one compare, where `f64::min` pays for NaN
+/// handling on every step.
+#[inline(always)]
+fn at_most(x: f64, cap: f64) -> f64 {
+    if x > cap { cap } else { x }
+}
 
 /// How far (px) one flap from rest lifts the bird at the model's mean impulses before it
 /// falls again, and in how many frames (0 px if a flap does not lift it).
@@ -262,11 +271,20 @@ impl FlappySim {
             let (rise, frames) = flap_rise(model, max_fall, n);
             aims(&bands, beyond, rise, 2 * frames)
         });
+        // The bird's top edge must stay at or below 0 where the top of the screen is, or may
+        // be, deadly: folded into every band once, not checked per step.
+        if model.ceiling.is_deadly() {
+            for band in &mut bands {
+                band.lo = band.lo.max(0.0);
+            }
+        }
         FlappySim {
             y0: obs.bird.y,
             v0: velocity,
             bands,
             inv_margins: margins.iter().map(|m| 1.0 / m).collect(),
+            margined: margins.iter().any(|m| *m > 0.0),
+            exact_impulses: !noisy && model.flap.kind != EffectKind::Path,
             margins,
             gap_support,
             gap_span,
@@ -284,11 +302,6 @@ impl FlappySim {
                 .frames_since_flap()
                 .map_or(usize::MAX, |s| s.saturating_add(1)),
             ceiling_clamp: model.ceiling == physics::Ceiling::Clamp,
-            ceiling_lo: if model.ceiling.is_deadly() {
-                0.0
-            } else {
-                f64::NEG_INFINITY
-            },
             aims,
         }
     }
@@ -342,7 +355,7 @@ impl Simulator for FlappySim {
         let (lo, hi) = aims[t.min(aims.len() - 1)];
         let fall = match self.path.get(s.path_next) {
             Some(&mv) => mv,
-            None => (s.v + self.idle_mean).min(self.max_fall),
+            None => at_most(s.v + self.idle_mean, self.max_fall),
         };
         // Never flap above `lo` (one rise below the gap's top): a bird that would cross both
         // its aim and `lo` in one frame flaps the frame after.
@@ -352,12 +365,27 @@ impl Simulator for FlappySim {
 
     #[inline(always)]
     fn step(&self, s: &mut BirdState, t: usize, action: usize, rng: &mut FastRng) -> Contact {
-        if action == 0 {
+        if self.exact_impulses {
+            // Both outcomes, then a select: the action is a coin flip a branch would mispredict
+            // half the time. (Same numbers as the general case below with σ = 0.)
+            let idle = at_most(s.v + self.idle_mean, self.max_fall);
+            let flap = if self.flap_sets {
+                self.flap_mean
+            } else {
+                s.v + self.flap_mean
+            };
+            let flapped = action != 0;
+            s.v = if flapped { flap } else { idle };
+            s.since_flap = if flapped { 1 } else { s.since_flap + 1 };
+        } else if action == 0 {
             if s.path_next < self.path.len() {
                 s.v = gaussian(rng, self.path[s.path_next], self.flap_std);
                 s.path_next += 1;
             } else {
-                s.v = (s.v + gaussian(rng, self.idle_mean, self.idle_std)).min(self.max_fall);
+                s.v = at_most(
+                    s.v + gaussian(rng, self.idle_mean, self.idle_std),
+                    self.max_fall,
+                );
             }
             s.since_flap += 1;
         } else {
@@ -376,7 +404,7 @@ impl Simulator for FlappySim {
         }
         // Past the prepared horizon the last band holds (the planner never goes there).
         let band = self.bands[t.min(self.bands.len() - 1)];
-        let (mut lo, mut hi) = (band.lo.max(self.ceiling_lo), band.hi);
+        let (mut lo, mut hi) = (band.lo, band.hi);
         if band.unseen >= 0 {
             if s.slot != band.unseen {
                 s.slot = band.unseen;
@@ -387,6 +415,9 @@ impl Simulator for FlappySim {
         }
         if s.y < lo || s.y > hi {
             return CRASH;
+        }
+        if !self.margined {
+            return CLEAR;
         }
         // Above, the margin grows since the last flap: a rise (or a fall towards a lower
         // gap) cannot be corrected. Below, a flap corrects at once, so one frame's spread.

@@ -467,17 +467,13 @@ fn rollout<S: Simulator, const RECORD: bool>(
         Source::Sampled => &[],
     };
     let flips = &plan.flips[..usize::from(plan.flip_count)];
-    let mut next_flip = 0;
+    let flip_step = |i: usize| flips.get(i).map_or(usize::MAX, |&f| usize::from(f));
+    let (mut flipped, mut next_flip) = (0, flip_step(0));
     let mut state = sim.start(&mut rng);
-    let mut out = Outcome {
-        plan: *plan,
-        first: 0,
-        steps: plan.h,
-        clear: plan.h,
-        closest: 1.0,
-        survived: true,
-        counts: [0; MAX_ACTIONS],
-    };
+    // Locals rather than the outcome's fields, so the loop keeps them in registers.
+    let (mut steps, mut clear, mut closest) = (plan.h, plan.h, 1.0f64);
+    let mut counts = [0u32; MAX_ACTIONS];
+    let mut first = 0;
     for t in 1..=plan.h {
         let drawn = categorical(&mut rng, &plan.cdf, k);
         let mut a = match plan.first {
@@ -486,29 +482,40 @@ fn rollout<S: Simulator, const RECORD: bool>(
             _ if t > plan.prefix => sim.pilot(&state, t).unwrap_or(drawn),
             _ => drawn,
         };
-        if next_flip < flips.len() && usize::from(flips[next_flip]) == t {
-            next_flip += 1;
+        if t == next_flip {
+            flipped += 1;
+            next_flip = flip_step(flipped);
             a = (a + 1) % k;
         }
         if t == 1 {
-            out.first = a;
+            first = a;
         }
         if RECORD {
             record.push(a as u8);
         }
-        out.counts[a] += 1;
+        counts[a] += 1;
         let room = sim.step(&mut state, t, a, &mut rng);
         if room < 1.0 {
-            out.clear = out.clear.min(t - 1);
+            clear = clear.min(t - 1);
             if room < 0.0 {
-                out.steps = t - 1;
-                out.survived = false;
+                steps = t - 1;
                 break;
             }
-            out.closest = out.closest.min(room);
+            // room is in [0, 1) here: a plain compare, no NaN to handle.
+            if room < closest {
+                closest = room;
+            }
         }
     }
-    out
+    Outcome {
+        plan: *plan,
+        first,
+        steps,
+        clear,
+        closest,
+        survived: steps == plan.h,
+        counts,
+    }
 }
 
 /// Ends the loop when the budget is spent.
