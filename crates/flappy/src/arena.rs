@@ -79,19 +79,51 @@ pub fn play_games(
     games: std::ops::Range<u64>,
     on_done: &(dyn Fn(&GameResult) + Sync),
 ) -> Vec<GameResult> {
+    play_each(make_agent, rules, limits, run_seed, games, on_done, false)
+        .into_iter()
+        .map(|(result, _)| result)
+        .collect()
+}
+
+/// [`play_games`], with each game's actions (for replays and GIFs).
+pub fn play_games_logged(
+    make_agent: &(dyn Fn() -> Box<dyn Agent> + Sync),
+    rules: &Rules,
+    limits: Limits,
+    run_seed: u64,
+    games: std::ops::Range<u64>,
+    on_done: &(dyn Fn(&GameResult) + Sync),
+) -> Vec<(GameResult, Vec<Action>)> {
+    play_each(make_agent, rules, limits, run_seed, games, on_done, true)
+}
+
+fn play_each(
+    make_agent: &(dyn Fn() -> Box<dyn Agent> + Sync),
+    rules: &Rules,
+    limits: Limits,
+    run_seed: u64,
+    games: std::ops::Range<u64>,
+    on_done: &(dyn Fn(&GameResult) + Sync),
+    log: bool,
+) -> Vec<(GameResult, Vec<Action>)> {
     games
         .into_par_iter()
         .map(|k| {
             let mut agent = make_agent();
+            let mut actions = Vec::new();
             let result = play_game(
                 agent.as_mut(),
                 rules,
                 limits,
                 game_seed(run_seed, k),
-                |_, _, _| {},
+                |_, action, _| {
+                    if log {
+                        actions.push(action);
+                    }
+                },
             );
             on_done(&result);
-            result
+            (result, actions)
         })
         .collect()
 }

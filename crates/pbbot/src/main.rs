@@ -1,13 +1,12 @@
-//! `pbbot`: the command line. It only parses flags and wires the libraries together.
+//! `pbbot`: the command line. It parses flags (`args`), dispatches to one module per command
+//! (`cmd`), and leaves the work to the library crates.
 
-mod bench;
-mod cli;
-mod learn;
-mod output;
-mod paper;
-mod rl;
-mod serve;
-mod watch;
+mod args;
+mod cmd;
+mod games;
+mod protocol;
+mod summary;
+mod ui;
 
 use anyhow::Result;
 use clap::Parser;
@@ -21,29 +20,28 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    let args = cli::Cli::parse();
-    if let Err(e) = run(args) {
+    if let Err(e) = run(args::Cli::parse().command) {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
 }
 
-fn run(args: cli::Cli) -> Result<()> {
-    use cli::Command;
-    match args.command {
-        Command::Demo(a) => cli::demo(a),
-        Command::Play(a) => cli::play(a),
-        Command::Eval(a) => cli::eval(a),
-        Command::Fit(a) => cli::fit(a),
-        Command::Rules(a) => cli::rules(a),
-        Command::Bench(a) => bench::run(a),
-        Command::Collect(a) => learn::collect(a),
-        Command::TrainPrior(a) => learn::train_prior(a),
-        Command::Prior(a) => learn::explain(a),
-        Command::TrainA3c(a) => rl::train_a3c(a),
-        Command::Experiment(a) => paper::experiment(a),
-        Command::Watch(a) => watch::watch(a),
-        Command::Humans(a) => watch::humans(a),
-        Command::Serve(a) => serve::serve(a),
+fn run(command: args::Command) -> Result<()> {
+    use args::Command;
+    match command {
+        Command::Demo(a) => cmd::demo::run(a),
+        Command::Play(a) => cmd::play::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Fit(a) => cmd::fit::run(a),
+        Command::Rules(a) => cmd::rules::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
+        Command::Collect(a) => cmd::collect::run(a),
+        Command::TrainPrior(a) => cmd::train_prior::run(a),
+        Command::Prior(a) => cmd::prior::run(a),
+        Command::TrainA3c(a) => cmd::train_a3c::run(a),
+        Command::Experiment(a) => cmd::experiment::run(a),
+        Command::Watch(a) => cmd::watch::run(a),
+        Command::Humans(a) => cmd::humans::run(a),
+        Command::Serve(a) => cmd::serve::run(a),
     }
 }

@@ -1,48 +1,18 @@
 //! `pbbot train-a3c`: the A3C baseline's training run (progress bar, learning-curve CSV,
 //! periodic atomic checkpoints, resume).
 
-use crate::learn::bar;
-use crate::output::atomic_write;
+use crate::args::TrainA3cArgs;
+use crate::ui::atomic_write;
+use crate::ui::bar;
 use a3c::checkpoint::{self, Loaded};
 use a3c::conv::PixelNet;
 use a3c::mlp::Mlp;
 use a3c::train::{CURVE_HEADER, CurvePoint, Hooks, Learner, Schedule, TrainState, train};
 use a3c::{Config, Network, ObsKind, features::obs_len};
 use anyhow::{Result, bail};
-use clap::Args;
 use flappy::{Preset, Rules};
 use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
-
-#[derive(Args)]
-pub struct TrainA3cArgs {
-    #[command(flatten)]
-    pub config: Config,
-    /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
-    #[arg(long, default_value = "dqn")]
-    pub preset: String,
-    /// TOML file overriding single fields of the preset (see `pbbot rules`).
-    #[arg(long, value_name = "FILE")]
-    pub physics: Option<PathBuf>,
-    /// Checkpoint to write (safetensors; a `.json` sidecar is written beside it).
-    #[arg(long, value_name = "FILE")]
-    pub out: PathBuf,
-    /// Continue from the checkpoint at --out (its frames count towards --frames).
-    #[arg(long)]
-    pub resume: bool,
-    /// Learning-curve CSV [default: OUT with extension .curve.csv].
-    #[arg(long, value_name = "FILE")]
-    pub curve: Option<PathBuf>,
-    /// Frames per learning-curve row (one "epoch" of Figure 3(b)).
-    #[arg(long, default_value_t = 100_000)]
-    pub log_every: u64,
-    /// Frames between checkpoints.
-    #[arg(long, default_value_t = 1_000_000)]
-    pub checkpoint_every: u64,
-    /// No progress bar (rows go to stderr instead).
-    #[arg(long)]
-    pub quiet: bool,
-}
 
 /// Progress bar, CSV rows and checkpoints for one run.
 struct Watcher<N: Network> {
@@ -100,7 +70,7 @@ fn old_curve(path: &Path, frames: u64) -> String {
     csv
 }
 
-fn run<N: Network>(
+fn train_with<N: Network>(
     a: &TrainA3cArgs,
     rules: &Rules,
     learner: Learner<N>,
@@ -144,7 +114,7 @@ fn run<N: Network>(
     Ok(learner.state)
 }
 
-pub fn train_a3c(a: TrainA3cArgs) -> Result<()> {
+pub fn run(a: TrainA3cArgs) -> Result<()> {
     a.config.validate().map_err(anyhow::Error::msg)?;
     if a.log_every == 0 || a.checkpoint_every == 0 {
         bail!("--log-every and --checkpoint-every must be at least 1");
@@ -186,8 +156,8 @@ pub fn train_a3c(a: TrainA3cArgs) -> Result<()> {
         a.out.display()
     );
     let state = match (a.config.obs, loaded) {
-        (_, Some(Loaded::Features(l, _))) => run(&a, &rules, l, checkpoint::save_features)?,
-        (_, Some(Loaded::Pixels(l, _))) => run(&a, &rules, *l, checkpoint::save_pixels)?,
+        (_, Some(Loaded::Features(l, _))) => train_with(&a, &rules, l, checkpoint::save_features)?,
+        (_, Some(Loaded::Pixels(l, _))) => train_with(&a, &rules, *l, checkpoint::save_pixels)?,
         (ObsKind::Features, None) => {
             let net = Mlp::new(
                 obs_len(ObsKind::Features),
@@ -195,7 +165,7 @@ pub fn train_a3c(a: TrainA3cArgs) -> Result<()> {
                 a.config.initial_flap_prob,
                 a.config.seed,
             );
-            run(
+            train_with(
                 &a,
                 &rules,
                 Learner::new(net, &a.config),
@@ -204,7 +174,7 @@ pub fn train_a3c(a: TrainA3cArgs) -> Result<()> {
         }
         (ObsKind::Pixels, None) => {
             let net = PixelNet::new(a.config.initial_flap_prob, a.config.seed);
-            run(
+            train_with(
                 &a,
                 &rules,
                 Learner::new(net, &a.config),

@@ -1,17 +1,10 @@
-//! Result summaries and safe file writes.
+//! The summary of a set of games (`eval --json`, the demo table).
 
-use anyhow::{Context, Result};
 use flappy::Crash;
 use flappy::agents::AgentStats;
 use flappy::arena::GameResult;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::Path;
-
-/// Writes `bytes` to `path` atomically ([`prior::atomic_write`]), with the path in the error.
-pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    prior::atomic_write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
-}
 
 /// One game in `eval --json`.
 #[derive(Serialize)]
@@ -103,39 +96,5 @@ pub fn summarise(
         mean_prior_ms: stats.mean_prior_ms(),
         mean_samples_per_decision: stats.mean_samples(),
         mean_survivor_rate: stats.survivor_rate(),
-    }
-}
-
-/// The human-readable table for one or more summaries.
-pub fn print_table(rows: &[Summary]) {
-    println!(
-        "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7} {:>6} {:>10} {:>9} {:>10} {:>9}",
-        "agent",
-        "mode",
-        "budget",
-        "games",
-        "mean ± 95% CI",
-        "median",
-        "max",
-        "ms/dec",
-        "prior ms",
-        "samples",
-        "survive"
-    );
-    for s in rows {
-        println!(
-            "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7.1} {:>6} {:>10.3} {:>9.3} {:>10.1} {:>8.1}%",
-            s.agent,
-            s.mode.as_deref().unwrap_or("-"),
-            s.budget.as_deref().unwrap_or("-"),
-            s.games.len(),
-            format!("{:.1} ± {:.1}", s.mean_score, s.ci95),
-            s.median_score,
-            s.max_score,
-            s.mean_decision_ms,
-            s.mean_prior_ms,
-            s.mean_samples_per_decision,
-            100.0 * s.mean_survivor_rate
-        );
     }
 }

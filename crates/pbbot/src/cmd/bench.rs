@@ -1,8 +1,8 @@
 //! `pbbot bench`: throughput of the env, the renderer and the planner's rollouts, as medians
 //! of repeated runs.
 
-use crate::cli::BenchArgs;
-use crate::output::median;
+use crate::args::BenchArgs;
+use crate::summary::median;
 use anyhow::{Result, bail};
 use flappy::render::{FRAME_LEN, render80};
 use flappy::{Action, Env, Limits, Preset};

@@ -4,9 +4,7 @@
 //! an `action`. The bot fits the game's physics online from the observations, so it can play
 //! Flappy Bird variants it has never seen.
 
-use crate::cli::AgentArgs;
-use anyhow::{Context, Result, bail};
-use clap::Args;
+use anyhow::Result;
 use flappy::agents::Agent;
 use flappy::{BirdBox, Observation, PipeView};
 use physics::Ceiling;
@@ -14,8 +12,6 @@ use planner::agent::PbAgent;
 use serde::Deserialize;
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{TcpListener, TcpStream};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The newest protocol version this server speaks (it also speaks every older one).
 pub const PROTOCOL_VERSION: u64 = 2;
@@ -26,19 +22,6 @@ pub const MAX_SESSIONS: usize = 16;
 /// A TCP session that sends nothing for this long is closed.
 pub const SESSION_IDLE: std::time::Duration = std::time::Duration::from_secs(60);
 const ACTIONS: [&str; 2] = ["idle", "flap"];
-
-#[derive(Args)]
-pub struct ServeArgs {
-    #[command(flatten)]
-    pub agent: AgentArgs,
-    /// Serve one session on standard input / output.
-    #[arg(long, conflicts_with = "tcp")]
-    pub stdio: bool,
-    /// Listen on this address (e.g. 127.0.0.1:7878); up to 16 sessions are served at once,
-    /// each closed after 60 s without a message.
-    #[arg(long, value_name = "ADDR")]
-    pub tcp: Option<String>,
-}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -238,16 +221,17 @@ struct Session<'a> {
     hints: Hints,
 }
 
-impl Session<'_> {
-    fn error(message: impl Into<String>) -> Value {
-        json!({"type": "error", "message": message.into()})
-    }
+/// An `error` reply.
+pub fn error(message: impl Into<String>) -> Value {
+    json!({"type": "error", "message": message.into()})
+}
 
+impl Session<'_> {
     /// Answers one message line.
     fn handle(&mut self, line: &str) -> Value {
         let msg: Value = match serde_json::from_str(line) {
             Ok(v) => v,
-            Err(e) => return Session::error(format!("malformed JSON: {e}")),
+            Err(e) => return error(format!("malformed JSON: {e}")),
         };
         let kind = msg.get("type").and_then(Value::as_str).unwrap_or("");
         match kind {
@@ -257,7 +241,7 @@ impl Session<'_> {
                     Some(v) => match v.as_u64() {
                         Some(v @ 1..=PROTOCOL_VERSION) => v,
                         _ => {
-                            return Session::error(format!(
+                            return error(format!(
                                 "protocol version {v} is not supported (this server speaks 1 to {PROTOCOL_VERSION}, as an integer)"
                             ));
                         }
@@ -266,7 +250,7 @@ impl Session<'_> {
                 if version >= 2
                     && let Err(e) = self.hints.update(&msg)
                 {
-                    return Session::error(e);
+                    return error(e);
                 }
                 self.greeted = true;
                 self.version = version;
@@ -274,14 +258,14 @@ impl Session<'_> {
                 json!({"type": "hello", "version": version, "actions": ACTIONS,
                        "server": format!("pbbot {}", env!("CARGO_PKG_VERSION"))})
             }
-            _ if !self.greeted => Session::error("send hello first"),
+            _ if !self.greeted => error("send hello first"),
             "reset" => {
                 let seed = match msg.get("seed") {
                     None => self.games,
                     Some(v) => match v.as_u64() {
                         Some(seed) => seed,
                         None => {
-                            return Session::error(format!(
+                            return error(format!(
                                 "seed must be an integer from 0 to 2^64 − 1, got {v}"
                             ));
                         }
@@ -290,7 +274,7 @@ impl Session<'_> {
                 if self.version >= 2
                     && let Err(e) = self.hints.update(&msg)
                 {
-                    return Session::error(e);
+                    return error(e);
                 }
                 self.apply_hints();
                 self.pending_seed = Some(seed);
@@ -304,7 +288,7 @@ impl Session<'_> {
                     Some(Some("ceiling")) => true,
                     Some(Some("pipe" | "ground")) => false,
                     Some(_) => {
-                        return Session::error("cause must be \"pipe\", \"ground\" or \"ceiling\"");
+                        return error("cause must be \"pipe\", \"ground\" or \"ceiling\"");
                     }
                 };
                 if let Some(agent) = self.agent.as_mut() {
@@ -316,10 +300,10 @@ impl Session<'_> {
             }
             "model" if self.version >= 2 => match &self.agent {
                 Some(agent) => json!({"type": "model", "model": agent.observer().model()}),
-                None => Session::error("no model yet: send reset and an obs first"),
+                None => error("no model yet: send reset and an obs first"),
             },
-            "" => Session::error("message has no \"type\""),
-            other => Session::error(format!("unknown message type `{other}`")),
+            "" => error("message has no \"type\""),
+            other => error(format!("unknown message type `{other}`")),
         }
     }
 
@@ -336,11 +320,11 @@ impl Session<'_> {
         }
         let parsed: ObsMsg = match serde_json::from_value(msg) {
             Ok(o) => o,
-            Err(e) => return Session::error(format!("bad obs: {e}")),
+            Err(e) => return error(format!("bad obs: {e}")),
         };
         let obs = match parsed.to_observation(self.hints.death_y) {
             Ok(o) => o,
-            Err(e) => return Session::error(format!("bad obs: {e}")),
+            Err(e) => return error(format!("bad obs: {e}")),
         };
         if let Some(seed) = self.pending_seed.take() {
             // The world's physics carries over between games of one session.
@@ -353,7 +337,7 @@ impl Session<'_> {
             self.in_game = true;
         }
         if !self.in_game {
-            return Session::error("send reset before the first obs of a game");
+            return error("send reset before the first obs of a game");
         }
         let agent = self.agent.as_mut().expect("a game has an agent");
         let action = agent.act(&obs, None);
@@ -403,12 +387,12 @@ pub fn session(
                     break;
                 }
             }
-            Session::error(format!("message longer than {MAX_LINE} bytes"))
+            error(format!("message longer than {MAX_LINE} bytes"))
         } else {
             match std::str::from_utf8(&buf) {
                 Ok(line) if line.trim().is_empty() => continue,
                 Ok(line) => s.handle(line.trim()),
-                Err(_) => Session::error("message is not UTF-8"),
+                Err(_) => error("message is not UTF-8"),
             }
         };
         serde_json::to_writer(&mut output, &reply)?;
@@ -416,85 +400,6 @@ pub fn session(
         output.flush()?;
     }
     Ok(s.games)
-}
-
-pub fn serve(a: ServeArgs) -> Result<()> {
-    if a.agent.agent == "pb-cnn" {
-        // The protocol carries positions, not the frames φ(s) the CNN reads; playing on
-        // would silently be PB-Uniform.
-        bail!(
-            "serve cannot run pb-cnn: the protocol sends positions, not the frames its CNN reads (use --agent pb-uniform)"
-        );
-    }
-    // Every flag and file is checked once, before the first client: a session cannot fail
-    // on them later.
-    let make = a
-        .agent
-        .pb_maker()?
-        .context("serve needs a planner agent: --agent pb-uniform")?;
-    if a.stdio {
-        let games = session(&*make, std::io::stdin().lock(), std::io::stdout().lock())?;
-        eprintln!("session ended after {games} games");
-        return Ok(());
-    }
-    let Some(addr) = &a.tcp else {
-        bail!("choose --stdio or --tcp ADDR");
-    };
-    let listener = TcpListener::bind(addr).with_context(|| format!("cannot listen on {addr}"))?;
-    eprintln!("listening on {}", listener.local_addr()?);
-    let open = AtomicUsize::new(0);
-    std::thread::scope(|scope| {
-        for stream in listener.incoming() {
-            let mut stream = match stream {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("connection failed: {e}");
-                    // Out of file descriptors or similar: do not spin.
-                    std::thread::sleep(std::time::Duration::from_millis(50));
-                    continue;
-                }
-            };
-            let peer = stream
-                .peer_addr()
-                .map(|p| p.to_string())
-                .unwrap_or_default();
-            if open.fetch_add(1, Ordering::SeqCst) >= MAX_SESSIONS {
-                open.fetch_sub(1, Ordering::SeqCst);
-                eprintln!("{peer}: refused, {MAX_SESSIONS} sessions open");
-                let busy = Session::error(format!(
-                    "server busy: {MAX_SESSIONS} sessions are open, try again later"
-                ));
-                let _ = stream.set_write_timeout(Some(std::time::Duration::from_secs(1)));
-                let _ = writeln!(stream, "{busy}");
-                continue;
-            }
-            let (make, open) = (&make, &open);
-            scope.spawn(move || {
-                serve_connection(&**make, stream, &peer);
-                open.fetch_sub(1, Ordering::SeqCst);
-            });
-        }
-    });
-    Ok(())
-}
-
-/// One TCP session; whatever happens to it ends only it.
-fn serve_connection(make: &(dyn Fn() -> PbAgent + Sync), stream: TcpStream, peer: &str) {
-    if let Err(e) = stream.set_read_timeout(Some(SESSION_IDLE)) {
-        eprintln!("{peer}: cannot serve: {e}");
-        return;
-    }
-    let reader = match stream.try_clone() {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("{peer}: cannot serve: {e}");
-            return;
-        }
-    };
-    match session(make, reader, stream) {
-        Ok(games) => eprintln!("{peer}: session ended after {games} games"),
-        Err(e) => eprintln!("{peer}: session ended: {e}"),
-    }
 }
 
 #[cfg(test)]

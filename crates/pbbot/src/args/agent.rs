@@ -1,0 +1,327 @@
+//! Which agent plays and, for the planners, how: `--agent`, `--mode`, the budget and every
+//! planner option, checked once before any game starts.
+
+use super::{DEFAULT_A3C, DEFAULT_PRIOR, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, check_count, shipped};
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use flappy::agents::{Agent, FlapEvery, Idle, RandomAgent};
+use planner::agent::{PbAgent, Prior, UniformPrior};
+use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, Mode, Options, UnseenPipes};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ModeArg {
+    Paper,
+    Improved,
+}
+
+/// Which agent and, for PB agents, how it plans.
+#[derive(Args, Clone)]
+pub struct AgentArgs {
+    /// idle | random[:P] | flap-every-N | pb-uniform | pb-cnn | a3c
+    #[arg(long, default_value = "pb-uniform")]
+    pub agent: String,
+    /// The trained network of `a3c` (from `pbbot train-a3c`).
+    #[arg(long, value_name = "FILE", default_value = DEFAULT_A3C)]
+    pub model: PathBuf,
+    /// `a3c`: sample actions from π instead of playing greedily.
+    #[arg(long)]
+    pub sample: bool,
+    /// The CNN prior of `pb-cnn` (safetensors checkpoint).
+    #[arg(long, value_name = "FILE", default_value = DEFAULT_PRIOR)]
+    pub prior: PathBuf,
+    /// Planner mode: `paper` is Algorithm 1 as printed; `improved` adds our changes.
+    #[arg(long, value_enum, default_value = "improved")]
+    pub mode: ModeArg,
+    /// ε: wall-clock budget per decision in milliseconds (the paper's mode) [default: 1.5].
+    #[arg(long, conflicts_with = "budget_samples")]
+    pub budget_ms: Option<f64>,
+    /// N: plans sampled per decision (deterministic for a seed on any machine).
+    #[arg(long)]
+    pub budget_samples: Option<u64>,
+    /// c: initial simulation horizon in frames [paper: 20, improved: 60].
+    #[arg(long)]
+    pub horizon: Option<usize>,
+    /// δ: horizon growth per surviving plan [mode default: 1].
+    #[arg(long)]
+    pub horizon_step: Option<usize>,
+    /// Horizon cap in frames [mode default: 90].
+    #[arg(long)]
+    pub horizon_cap: Option<usize>,
+    /// α₀ of the uniform prior.
+    #[arg(long, default_value_t = 1.0)]
+    pub alpha0: f64,
+    /// Override: α update rule.
+    #[arg(long, value_enum)]
+    pub alpha_update: Option<AlphaUpdate>,
+    /// Override: decision rule.
+    #[arg(long, value_enum)]
+    pub decision: Option<DecisionRule>,
+    /// Override: fallback when no plan survives (count, rate and longest rules).
+    #[arg(long, value_enum)]
+    pub fallback: Option<Fallback>,
+    /// Override: K of the quantile rule (H* is the horizon at least K plans reached).
+    #[arg(long)]
+    pub quantile: Option<usize>,
+    /// Override: common random numbers across first actions (true/false).
+    #[arg(long)]
+    pub paired: Option<bool>,
+    /// Override: plans carried over from the previous decision (0 = none).
+    #[arg(long)]
+    pub carry: Option<usize>,
+    /// Override: impulses imagined as one Gaussian draw per step (sampled) or at their mean
+    /// with a clearance margin (mean).
+    #[arg(long, value_enum)]
+    pub impulses: Option<Impulses>,
+    /// Override: z of the clearance margin (z · the fitted noise's spread over a flap's rise).
+    #[arg(long)]
+    pub clearance: Option<f64>,
+    /// Override: pipes not yet on screen drawn per rollout from the gaps seen (draw) or as the
+    /// span of every gap seen (span).
+    #[arg(long, value_enum)]
+    pub unseen: Option<UnseenPipes>,
+    /// Override: fraction of samples that refine the best plans so far (0..1).
+    #[arg(long)]
+    pub refine: Option<f64>,
+    /// Override: fraction of sampled plans handed to a closed-loop pilot after a short sampled
+    /// prefix; the rest stay open-loop (0..1; 0 = none, the paper).
+    #[arg(long)]
+    pub pilot: Option<f64>,
+    /// Override: longest sampled prefix of a piloted plan after its first action (frames).
+    #[arg(long)]
+    pub prefix: Option<usize>,
+    /// Override: a horizon in world terms: the cap grows to the frames the fitted pipes take
+    /// to move this many spacings, where that is longer (0 = frames as given, the paper).
+    #[arg(long, value_name = "PIPES")]
+    pub horizon_pipes: Option<f64>,
+    /// Samples per synchronous round (α and h update between rounds).
+    #[arg(long)]
+    pub round: Option<usize>,
+    /// Spread each round's samples over all cores.
+    #[arg(long)]
+    pub parallel_samples: bool,
+}
+
+impl AgentArgs {
+    pub fn is_planner(&self) -> bool {
+        self.agent.starts_with("pb-")
+    }
+
+    pub fn mode(&self) -> Mode {
+        match self.mode {
+            ModeArg::Paper => Mode::Paper,
+            ModeArg::Improved => Mode::Improved,
+        }
+    }
+
+    pub fn budget(&self) -> Result<Budget> {
+        Ok(match (self.budget_ms, self.budget_samples) {
+            (Some(ms), _) => {
+                if !(ms.is_finite() && ms > 0.0 && ms <= MAX_BUDGET_MS) {
+                    bail!(
+                        "--budget-ms must be a positive number of milliseconds up to {MAX_BUDGET_MS}, got {ms}"
+                    );
+                }
+                Budget::Millis(ms)
+            }
+            (None, Some(n)) => {
+                check_count("--budget-samples", n, MAX_BUDGET_SAMPLES)?;
+                Budget::Samples(n)
+            }
+            (None, None) => Budget::Millis(1.5),
+        })
+    }
+
+    pub fn budget_label(&self) -> Result<String> {
+        Ok(match self.budget()? {
+            Budget::Millis(ms) => format!("{ms}ms"),
+            Budget::Samples(n) => format!("N={n}"),
+        })
+    }
+
+    pub fn options(&self) -> Result<Options> {
+        let mut o = Options::for_mode(self.mode());
+        if let Some(c) = self.horizon {
+            o.initial_horizon = c;
+        }
+        if let Some(d) = self.horizon_step {
+            o.horizon_step = d;
+        }
+        if let Some(cap) = self.horizon_cap {
+            o.horizon_cap = cap;
+        }
+        if o.initial_horizon == 0 || o.horizon_cap == 0 {
+            bail!("--horizon and --horizon-cap must be at least 1");
+        }
+        if o.horizon_cap > 10_000 {
+            bail!("--horizon-cap must be at most 10000 frames");
+        }
+        o.alpha_update = self.alpha_update.unwrap_or(o.alpha_update);
+        o.decision = self.decision.unwrap_or(o.decision);
+        o.fallback = self.fallback.unwrap_or(o.fallback);
+        o.paired_first_action = self.paired.unwrap_or(o.paired_first_action);
+        o.carry = self.carry.unwrap_or(o.carry);
+        o.impulses = self.impulses.unwrap_or(o.impulses);
+        o.unseen = self.unseen.unwrap_or(o.unseen);
+        if let Some(f) = self.pilot {
+            if !(0.0..=1.0).contains(&f) {
+                bail!("--pilot must be a fraction in [0, 1], got {f}");
+            }
+            o.pilot = f;
+        }
+        if let Some(p) = self.prefix {
+            if p > o.horizon_cap {
+                bail!(
+                    "--prefix must be at most the horizon cap ({}), got {p}",
+                    o.horizon_cap
+                );
+            }
+            o.prefix = p;
+        }
+        if let Some(p) = self.horizon_pipes {
+            if !(p.is_finite() && (0.0..=100.0).contains(&p)) {
+                bail!("--horizon-pipes must be a number of pipes in [0, 100], got {p}");
+            }
+            o.horizon_pipes = p;
+        }
+        if let Some(r) = self.refine {
+            if !(0.0..=1.0).contains(&r) {
+                bail!("--refine must be a fraction in [0, 1], got {r}");
+            }
+            o.refine = r;
+        }
+        if let Some(k) = self.quantile {
+            if k == 0 {
+                bail!("--quantile must be at least 1");
+            }
+            o.quantile = k;
+        }
+        if let Some(z) = self.clearance {
+            if !(z.is_finite() && (0.0..=10.0).contains(&z)) {
+                bail!("--clearance must be a number in [0, 10], got {z}");
+            }
+            o.clearance = z;
+        }
+        if o.carry > 64 {
+            bail!("--carry must be at most 64 plans");
+        }
+        if let Some(r) = self.round {
+            if r == 0 {
+                bail!("--round must be at least 1");
+            }
+            o.round = r;
+        }
+        o.parallel = self.parallel_samples;
+        Ok(o)
+    }
+
+    /// A factory of fresh agents (one per game), validating every flag up front.
+    pub fn factory(&self) -> Result<Box<dyn Fn() -> Box<dyn Agent> + Sync>> {
+        let name = self.agent.clone();
+        if let Some(rest) = name.strip_prefix("flap-every-") {
+            let n: u64 =
+                rest.parse().ok().filter(|n| *n >= 1).with_context(|| {
+                    format!("bad agent `{name}`: expected flap-every-N with N ≥ 1")
+                })?;
+            return Ok(Box::new(move || Box::new(FlapEvery::new(n))));
+        }
+        if name == "random" || name.starts_with("random:") {
+            let p = match name.strip_prefix("random:") {
+                Some(p) => p
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|p| (0.0..=1.0).contains(p))
+                    .with_context(|| {
+                        format!("bad agent `{name}`: expected random:P with 0 ≤ P ≤ 1")
+                    })?,
+                None => 0.1,
+            };
+            return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
+        }
+        if name == "a3c" {
+            let policy =
+                a3c::agent::Policy::load(&shipped(&self.model)).map_err(anyhow::Error::msg)?;
+            let sample = self.sample;
+            return Ok(Box::new(move || policy.agent(sample)));
+        }
+        if let Some(make) = self.pb_maker()? {
+            return Ok(Box::new(move || Box::new(make()) as Box<dyn Agent>));
+        }
+        match name.as_str() {
+            "idle" => Ok(Box::new(|| Box::new(Idle))),
+            other => bail!(
+                "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform, pb-cnn, a3c)"
+            ),
+        }
+    }
+
+    /// A factory of PB agents for `pb-uniform` / `pb-cnn` (None for other agents). The CNN is
+    /// loaded once here, so a bad model file fails before any game starts.
+    pub fn pb_maker(&self) -> Result<Option<Box<dyn Fn() -> PbAgent + Sync>>> {
+        let prior: Box<dyn Fn() -> Box<dyn Prior> + Sync> = match self.agent.as_str() {
+            "pb-uniform" => {
+                let alpha0 = self.alpha0;
+                if !(alpha0.is_finite() && alpha0 > 0.0) {
+                    bail!("--alpha0 must be a positive number, got {alpha0}");
+                }
+                Box::new(move || Box::new(UniformPrior { alpha0 }))
+            }
+            "pb-cnn" => {
+                let cnn = prior::CnnPrior::load(&shipped(&self.prior))?;
+                Box::new(move || Box::new(cnn.clone()))
+            }
+            _ => return Ok(None),
+        };
+        let (opts, budget, name) = (self.options()?, self.budget()?, self.agent.clone());
+        Ok(Some(Box::new(move || {
+            PbAgent::new(&name, prior(), opts, budget)
+        })))
+    }
+
+    /// The mode and budget labels of a planner's results (None, None for other agents).
+    pub fn labels(&self) -> Result<(Option<String>, Option<String>)> {
+        if self.is_planner() {
+            let mode = match self.mode {
+                ModeArg::Paper => "paper",
+                ModeArg::Improved => "improved",
+            };
+            Ok((Some(mode.to_string()), Some(self.budget_label()?)))
+        } else {
+            Ok((None, None))
+        }
+    }
+}
+
+impl AgentArgs {
+    /// Flags for `agent` with every other option at its default.
+    pub fn parse_agent(agent: &str, mode: ModeArg, budget_ms: f64) -> AgentArgs {
+        AgentArgs {
+            agent: agent.to_string(),
+            prior: PathBuf::from(DEFAULT_PRIOR),
+            model: PathBuf::from(DEFAULT_A3C),
+            sample: false,
+            mode,
+            budget_ms: Some(budget_ms),
+            budget_samples: None,
+            horizon: None,
+            horizon_step: None,
+            horizon_cap: None,
+            alpha0: 1.0,
+            alpha_update: None,
+            decision: None,
+            fallback: None,
+            quantile: None,
+            paired: None,
+            carry: None,
+            impulses: None,
+            clearance: None,
+            unseen: None,
+            refine: None,
+            pilot: None,
+            prefix: None,
+            horizon_pipes: None,
+            round: None,
+            parallel_samples: false,
+        }
+    }
+}

@@ -1,0 +1,71 @@
+//! Flags of `experiment paper` and `experiment merge`.
+
+use clap::{Args, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct ExperimentArgs {
+    #[command(subcommand)]
+    pub command: ExperimentCommand,
+}
+
+#[derive(Subcommand)]
+pub enum ExperimentCommand {
+    /// Run the paper's experiments (Fig. 2, 3(a), 3(a′), 3(b), 3(c)) and write report.md.
+    Paper(PaperArgs),
+    /// Combine the folders of `--shard` runs and write the tables, charts and report.
+    Merge(MergeArgs),
+}
+
+#[derive(Args)]
+pub struct PaperArgs {
+    /// A pipeline check in a few minutes: 2 games per setting, games capped at 2 pipes.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output folder.
+    #[arg(long, default_value = "results/paper")]
+    pub out: PathBuf,
+    /// Games per setting [default: 20, quick: 2].
+    #[arg(long)]
+    pub games: Option<u64>,
+    /// Games end after this many pipes [default: 20, quick: 2].
+    #[arg(long)]
+    pub max_score: Option<u32>,
+    /// ε values in ms, comma-separated [default: 1.5,5,10,20,30,40].
+    #[arg(long, value_delimiter = ',')]
+    pub epsilons: Option<Vec<f64>>,
+    /// N values, comma-separated [default: 16,64,256,1024; quick: 16,64].
+    #[arg(long, value_delimiter = ',')]
+    pub samples: Option<Vec<u64>>,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// PB-CNN's prior.
+    #[arg(long, default_value = super::DEFAULT_PRIOR)]
+    pub prior: PathBuf,
+    /// The A3C model (trained into the output folder if missing).
+    #[arg(long, default_value = super::DEFAULT_A3C)]
+    pub a3c_model: PathBuf,
+    /// Frames to train A3C for if its model is missing [default: 120M, quick: 200k].
+    #[arg(long)]
+    pub a3c_frames: Option<u64>,
+    /// Play only slice i of n of the (setting, game) grid, e.g. 0/4; merge the folders after.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores; each plays one game at a time).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// Shard output folders.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Where the merged results, charts and report go.
+    #[arg(long, default_value = "results/paper")]
+    pub out: PathBuf,
+}

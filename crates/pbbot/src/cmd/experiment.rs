@@ -1,0 +1,114 @@
+//! `pbbot experiment`: the paper's figures, sharded and resumable (see the experiment crate).
+
+use crate::args::{
+    ExperimentArgs, ExperimentCommand, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, MAX_THREADS, MergeArgs,
+    PaperArgs, check_count,
+};
+use anyhow::{Result, bail};
+use experiment::{Bars, Reporter, Settings, Shard};
+use std::path::PathBuf;
+
+fn settings(a: &PaperArgs) -> Settings {
+    let mut s = if a.quick {
+        Settings::quick()
+    } else {
+        Settings::paper()
+    };
+    if let Some(g) = a.games {
+        s.games = g;
+    }
+    if let Some(m) = a.max_score {
+        s.max_score = m;
+    }
+    if let Some(e) = &a.epsilons {
+        s.epsilons_ms = e.clone();
+    }
+    if let Some(n) = &a.samples {
+        s.sample_budgets = n.clone();
+    }
+    if let Some(f) = a.a3c_frames {
+        s.a3c_frames = f;
+    }
+    s.seed = a.seed;
+    s.prior = a.prior.clone();
+    s.a3c_model = a.a3c_model.clone();
+    s
+}
+
+fn print_written(paths: &[PathBuf], out: &std::path::Path) {
+    println!(
+        "wrote {} files; the report is {}",
+        paths.len(),
+        out.join("report.md").display()
+    );
+    for p in paths
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+    {
+        println!("  chart: {}", p.display());
+    }
+}
+
+fn paper(a: PaperArgs) -> Result<()> {
+    let s = settings(&a);
+    check_count("--games", s.games, 10_000)?;
+    if let Some(f) = a.a3c_frames {
+        check_count("--a3c-frames", f, 1_000_000_000)?;
+    }
+    for &ms in &s.epsilons_ms {
+        if !(ms.is_finite() && ms > 0.0 && ms <= MAX_BUDGET_MS) {
+            bail!(
+                "--epsilons must be positive milliseconds up to {}, got {ms}",
+                MAX_BUDGET_MS
+            );
+        }
+    }
+    for &n in &s.sample_budgets {
+        check_count("--samples", n, MAX_BUDGET_SAMPLES)?;
+    }
+    let shard = match &a.shard {
+        Some(x) => Shard::parse(x).map_err(anyhow::Error::msg)?,
+        None => Shard::all(),
+    };
+    let bars = Bars::new(a.quiet);
+    let start = std::time::Instant::now();
+    let run = || experiment::run(&s, &a.out, shard, &bars);
+    let used = match a.threads {
+        None => run(),
+        Some(n) if n == 0 || n > MAX_THREADS => {
+            bail!("--threads must be between 1 and {}, got {n}", MAX_THREADS)
+        }
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()?
+            .install(run),
+    }
+    .map_err(anyhow::Error::msg)?;
+    bars.say(&format!("played in {:.0} s", start.elapsed().as_secs_f64()));
+    if shard.count > 1 {
+        println!(
+            "shard {}/{} done in {}; combine all shards with: pbbot experiment merge DIR... --out DIR",
+            shard.index,
+            shard.count,
+            a.out.display()
+        );
+        return Ok(());
+    }
+    let written = experiment::finish(&used, &a.out).map_err(anyhow::Error::msg)?;
+    print_written(&written, &a.out);
+    Ok(())
+}
+
+fn merge(a: MergeArgs) -> Result<()> {
+    let s = experiment::merge(&a.dirs, &a.out).map_err(anyhow::Error::msg)?;
+    let written = experiment::finish(&s, &a.out).map_err(anyhow::Error::msg)?;
+    print_written(&written, &a.out);
+    Ok(())
+}
+
+pub fn run(a: ExperimentArgs) -> Result<()> {
+    match a.command {
+        ExperimentCommand::Paper(p) => paper(p),
+        ExperimentCommand::Merge(m) => merge(m),
+    }
+}
