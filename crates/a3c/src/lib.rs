@@ -68,17 +68,13 @@ pub struct Config {
     /// Worker threads, each with its own env and seed (0 = one per core).
     #[arg(long, default_value_t = 0)]
     pub workers: usize,
-    /// t_max: steps per worker between updates (n of the n-step return). The A3C paper's 5
-    /// did not learn here in 4M frames (every early game ends at the first pipe, and 5-step
-    /// returns barely reach past it); 20 did.
+    /// t_max: steps per worker between updates (n of the n-step return).
     #[arg(long, default_value_t = 20)]
     pub t_max: usize,
     /// γ: discount factor.
     #[arg(long, default_value_t = 0.99)]
     pub gamma: f64,
-    /// Initial learning rate; decays linearly to 0 at `frames`. (7e-4, common for Atari, let
-    /// the policy collapse onto "climb to the ceiling" on one seed in two here; 2e-4 learned
-    /// on both.)
+    /// Initial learning rate; decays linearly to 0 at `frames`.
     #[arg(long, default_value_t = 2e-4)]
     pub learning_rate: f64,
     /// Optimiser of the shared network.
@@ -99,10 +95,7 @@ pub struct Config {
     /// Clip each update's gradient to this global L2 norm.
     #[arg(long, default_value_t = 40.0)]
     pub max_grad_norm: f64,
-    /// The untrained policy's probability of flapping (sets the policy head's bias). At 0.5 the
-    /// bird climbs to the ceiling and every early game ends at the first pipe the same way, so
-    /// there is nothing to learn from; a low rate, like the DQN replica's ε-greedy
-    /// exploration, lets some early games reach the gaps.
+    /// The untrained policy's probability of flapping (sets the policy head's bias).
     #[arg(long, default_value_t = 0.1)]
     pub initial_flap_prob: f64,
     /// Hidden units of each of the MLP's two layers (features only).
@@ -117,25 +110,16 @@ pub struct Config {
 }
 
 impl Default for Config {
+    /// The defaults written on the fields above (the one place they are written).
     fn default() -> Self {
-        Config {
-            obs: ObsKind::Features,
-            frames: 20_000_000,
-            workers: 0,
-            t_max: 20,
-            gamma: 0.99,
-            learning_rate: 2e-4,
-            optimizer: OptimizerKind::Rmsprop,
-            rms_decay: 0.99,
-            rms_epsilon: 1e-5,
-            entropy_beta: 0.01,
-            value_coef: 0.5,
-            max_grad_norm: 40.0,
-            initial_flap_prob: 0.1,
-            hidden: 64,
-            episode_max_score: 1000,
-            seed: 0,
+        #[derive(clap::Parser)]
+        struct Defaults {
+            #[command(flatten)]
+            config: Config,
         }
+        <Defaults as clap::Parser>::try_parse_from(["a3c"])
+            .expect("every field has a default")
+            .config
     }
 }
 
