@@ -9,7 +9,9 @@
 //! act: argmax_x #{plans in m with a_t = x}
 //! ```
 //!
-//! [`decide`] is that loop; [`Mode::Paper`] runs it exactly as printed. [`Mode::Improved`]
+//! [`decide`] is that loop; [`Mode::Paper`] runs it as printed, with one addition the paper
+//! leaves open: h stops growing at a cap of 90 frames (3 s of play), so a long run of
+//! survivors cannot make a decision unboundedly slow. [`Mode::Improved`]
 //! (the default) switches on named changes, each an option of [`Options`] and measured in the
 //! README's ablation table: common random numbers across first actions, plans carried over
 //! from the previous decision, an honest decision rule under noise ([`DecisionRule::Quantile`]),
