@@ -1,11 +1,10 @@
 #!/usr/bin/env python3
 """Prints the README's result tables (Markdown) from the JSON summaries under results/."""
-import glob
 import json
-import os
 import sys
 
-root = sys.argv[1] if len(sys.argv) > 1 else "results"
+# The results folder; main() sets it from the command line.
+root = "results"
 
 
 def load(path):
@@ -67,7 +66,10 @@ def prior_table():
         r = {(a, m): load(f"{root}/prior/{a}-{m}-{key}.json") for a in ("pb-uniform", "pb-cnn") for m in ("paper", "improved")}
         if not any(r.values()):
             continue
-        c = lambda a, m: cell(r[(a, m)]) if r[(a, m)] else "–"
+
+        def c(a, m, r=r):
+            return cell(r[(a, m)]) if r[(a, m)] else "–"
+
         u, n = r[("pb-uniform", "paper")], r[("pb-cnn", "paper")]
         surv = f"{100 * u['mean_survivor_rate']:.1f}% → {100 * n['mean_survivor_rate']:.1f}%" if u and n else "–"
         ms = f"{n['mean_prior_ms']:.2f}" if n else "–"
@@ -75,12 +77,19 @@ def prior_table():
               f"{c('pb-cnn', 'improved')} | {surv} | {ms} |")
 
 
-section = sys.argv[2] if len(sys.argv) > 2 else "all"
-if section in ("all", "planner"):
-    planner_table()
-    print()
-if section in ("all", "ablation"):
-    ablation_table()
-    print()
-if section in ("all", "prior"):
-    prior_table()
+def main():
+    global root
+    root = sys.argv[1] if len(sys.argv) > 1 else "results"
+    section = sys.argv[2] if len(sys.argv) > 2 else "all"
+    if section in ("all", "planner"):
+        planner_table()
+        print()
+    if section in ("all", "ablation"):
+        ablation_table()
+        print()
+    if section in ("all", "prior"):
+        prior_table()
+
+
+if __name__ == "__main__":
+    main()

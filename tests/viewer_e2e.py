@@ -5,7 +5,16 @@ Loads the page as a human player, presses space, and checks that the canvas chan
 stream is live and the score/frame counter advances. Saves a screenshot for people to look at.
 Usage: viewer_e2e.py PBBOT_BINARY SCREENSHOT.png
 """
-import base64, hashlib, json, os, re, shutil, socket, subprocess, sys, tempfile, time, urllib.request
+import base64
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
 
 
 def free_port():
@@ -85,7 +94,8 @@ def main():
         def flapped_games():
             if not os.path.exists(humans):
                 return []
-            games = [json.loads(l) for l in open(humans) if l.strip()]
+            with open(humans) as f:
+                games = [json.loads(line) for line in f if line.strip()]
             return [g for g in games if "1" in g["actions"]]
         end = time.time() + 40
         while time.time() < end and not flapped_games():

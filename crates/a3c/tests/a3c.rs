@@ -387,7 +387,13 @@ fn curve_rows_fall_on_their_frame_boundaries_whatever_the_timing() {
 fn the_defaults_are_the_flags_defaults() {
     // One source: `Config::default()` is what `pbbot train-a3c` runs with no flags.
     let c = Config::default();
-    assert_eq!((c.t_max, c.frames, c.workers, c.hidden), (20, 20_000_000, 0, 64));
-    assert_eq!((c.gamma, c.learning_rate, c.entropy_beta), (0.99, 2e-4, 0.01));
+    assert_eq!(
+        (c.t_max, c.frames, c.workers, c.hidden),
+        (20, 20_000_000, 0, 64)
+    );
+    assert_eq!(
+        (c.gamma, c.learning_rate, c.entropy_beta),
+        (0.99, 2e-4, 0.01)
+    );
     assert!(c.validate().is_ok());
 }

@@ -499,12 +499,11 @@ fn ensure_a3c(settings: &Settings, out: &Path, reporter: &dyn Reporter) -> Resul
         return Ok(settings.a3c_model.clone());
     }
     let path = out.join("a3c-features.safetensors");
-    if path.exists() {
-        if let Ok(a3c::checkpoint::Loaded::Features(l, _)) = a3c::checkpoint::load(&path) {
-            if l.state.frames >= settings.a3c_frames {
-                return Ok(path);
-            }
-        }
+    if path.exists()
+        && let Ok(a3c::checkpoint::Loaded::Features(l, _)) = a3c::checkpoint::load(&path)
+        && l.state.frames >= settings.a3c_frames
+    {
+        return Ok(path);
     }
     reporter.say(&format!(
         "{} is missing: training A3C (features) for {} frames into {}",
@@ -599,11 +598,12 @@ pub fn run(
     let shard_field = (shard.count > 1).then_some(shard);
     for stage in Stage::ALL {
         let fingerprint = stage_fingerprint(stage, &settings);
-        if let Ok(Some(done)) = read_stage(out, stage) {
-            if done.fingerprint == fingerprint && done.shard == shard_field {
-                reporter.stage(stage.name(), 0, true);
-                continue;
-            }
+        if let Ok(Some(done)) = read_stage(out, stage)
+            && done.fingerprint == fingerprint
+            && done.shard == shard_field
+        {
+            reporter.stage(stage.name(), 0, true);
+            continue;
         }
         let mine: Vec<&Cell> = all
             .iter()
@@ -616,12 +616,11 @@ pub fn run(
         let mut done: BTreeMap<String, CellResult> = BTreeMap::new();
         if let Ok(text) = std::fs::read_to_string(&partial) {
             for line in text.lines() {
-                if let Some((fp, json)) = line.split_once('\t') {
-                    if fp == fingerprint {
-                        if let Ok(r) = serde_json::from_str::<CellResult>(json) {
-                            done.insert(r.cell.key(), r);
-                        }
-                    }
+                if let Some((fp, json)) = line.split_once('\t')
+                    && fp == fingerprint
+                    && let Ok(r) = serde_json::from_str::<CellResult>(json)
+                {
+                    done.insert(r.cell.key(), r);
                 }
             }
         }

@@ -8,7 +8,7 @@ use flappy::arena::{play_games, play_games_logged};
 use indicatif::ProgressBar;
 
 /// Runs `games` games of one agent configuration; the building block of eval and demo.
-pub fn evaluate(
+pub(crate) fn evaluate(
     game: &GameArgs,
     agent: &AgentArgs,
     games: std::ops::Range<u64>,
@@ -33,7 +33,7 @@ pub fn evaluate(
 }
 
 /// One row's games with every game's action log (for replays).
-pub fn play_logged(
+pub(crate) fn play_logged(
     game: &GameArgs,
     agent: &AgentArgs,
     games: u64,
@@ -53,7 +53,10 @@ pub fn play_logged(
 }
 
 /// Runs `f` on a pool of `threads` workers (None: rayon's default, all cores).
-pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+pub(crate) fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<T> {
     match threads {
         None => Ok(f()),
         Some(n) if n == 0 || n > MAX_THREADS => {

@@ -1,6 +1,9 @@
 //! `pbbot`: the command line. It parses flags (`args`), dispatches to one module per command
 //! (`cmd`), and leaves the work to the library crates.
 
+// Items are visible inside the binary only: `pub(crate)`, never a bare `pub`.
+#![warn(unreachable_pub)]
+
 mod args;
 mod cmd;
 mod games;

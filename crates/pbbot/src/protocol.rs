@@ -14,13 +14,13 @@ use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, Read, Write};
 
 /// The newest protocol version this server speaks (it also speaks every older one).
-pub const PROTOCOL_VERSION: u64 = 2;
+pub(crate) const PROTOCOL_VERSION: u64 = 2;
 /// Longest accepted message, in bytes.
-pub const MAX_LINE: usize = 1 << 20;
+pub(crate) const MAX_LINE: usize = 1 << 20;
 /// Most TCP sessions served at once; a client beyond them gets one error line.
-pub const MAX_SESSIONS: usize = 16;
+pub(crate) const MAX_SESSIONS: usize = 16;
 /// A TCP session that sends nothing for this long is closed.
-pub const SESSION_IDLE: std::time::Duration = std::time::Duration::from_secs(60);
+pub(crate) const SESSION_IDLE: std::time::Duration = std::time::Duration::from_secs(60);
 const ACTIONS: [&str; 2] = ["idle", "flap"];
 
 #[derive(Deserialize)]
@@ -222,7 +222,7 @@ struct Session<'a> {
 }
 
 /// An `error` reply.
-pub fn error(message: impl Into<String>) -> Value {
+pub(crate) fn error(message: impl Into<String>) -> Value {
     json!({"type": "error", "message": message.into()})
 }
 
@@ -349,7 +349,7 @@ impl Session<'_> {
 }
 
 /// Serves one session from `input` to `output` until EOF.
-pub fn session(
+pub(crate) fn session(
     make: &(dyn Fn() -> PbAgent + Sync),
     input: impl Read,
     mut output: impl Write,

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 
 /// One game in `eval --json`.
 #[derive(Serialize)]
-pub struct GameRow {
+pub(crate) struct GameRow {
     /// The game's seed.
     pub seed: u64,
     /// Pipes passed.
@@ -22,7 +22,7 @@ pub struct GameRow {
 
 /// `eval --json`'s object.
 #[derive(Serialize)]
-pub struct Summary {
+pub(crate) struct Summary {
     /// Agent name.
     pub agent: String,
     /// Planner mode, for PB agents.
@@ -53,10 +53,10 @@ pub struct Summary {
     pub mean_survivor_rate: f64,
 }
 
-pub use experiment::stats::{mean_ci, median};
+pub(crate) use experiment::stats::{mean_ci, median};
 
 /// Summarises a set of games.
-pub fn summarise(
+pub(crate) fn summarise(
     agent: String,
     mode: Option<String>,
     budget: Option<String>,

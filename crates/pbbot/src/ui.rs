@@ -6,12 +6,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::Path;
 
 /// Writes `bytes` to `path` atomically ([`prior::atomic_write`]), with the path in the error.
-pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+pub(crate) fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     prior::atomic_write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// A progress bar of `len` steps drawn with `template` (indicatif's syntax).
-pub fn bar(len: u64, template: &str) -> ProgressBar {
+pub(crate) fn bar(len: u64, template: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     bar.set_style(
         ProgressStyle::with_template(template)
@@ -22,7 +22,7 @@ pub fn bar(len: u64, template: &str) -> ProgressBar {
 }
 
 /// A progress bar over `len` games, labelled `what`.
-pub fn games_bar(len: u64, what: &str) -> ProgressBar {
+pub(crate) fn games_bar(len: u64, what: &str) -> ProgressBar {
     let bar = bar(
         len,
         "{msg:>12} [{bar:30}] {pos}/{len} games, {elapsed} (eta {eta})",
@@ -32,7 +32,7 @@ pub fn games_bar(len: u64, what: &str) -> ProgressBar {
 }
 
 /// The human-readable table for one or more summaries.
-pub fn print_table(rows: &[Summary]) {
+pub(crate) fn print_table(rows: &[Summary]) {
     println!(
         "{:<14} {:<9} {:<12} {:>6} {:>16} {:>7} {:>6} {:>10} {:>9} {:>10} {:>9}",
         "agent",

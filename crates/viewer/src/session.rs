@@ -357,22 +357,22 @@ impl Session {
                 action
             }
         };
-        if let (Player::Planner(a), Value::Object(map)) = (&self.player, &mut planner) {
-            if let Some(d) = a.last_decision() {
-                let total: f64 = d.alpha.iter().sum();
-                map.insert("alpha_prior".into(), json!(d.alpha_prior));
-                map.insert("alpha".into(), json!(d.alpha));
-                map.insert("theta_flap".into(), json!(d.alpha[1] / total.max(1e-12)));
-                map.insert("horizon".into(), json!(d.horizon));
-                map.insert("samples".into(), json!(d.samples));
-                map.insert("survivors".into(), json!(d.survivors));
-                map.insert(
-                    "survivor_rate".into(),
-                    json!(d.survivors as f64 / d.samples.max(1) as f64),
-                );
-                map.insert("fell_back".into(), json!(d.fell_back));
-                map.insert("action".into(), json!(d.action));
-            }
+        if let (Player::Planner(a), Value::Object(map)) = (&self.player, &mut planner)
+            && let Some(d) = a.last_decision()
+        {
+            let total: f64 = d.alpha.iter().sum();
+            map.insert("alpha_prior".into(), json!(d.alpha_prior));
+            map.insert("alpha".into(), json!(d.alpha));
+            map.insert("theta_flap".into(), json!(d.alpha[1] / total.max(1e-12)));
+            map.insert("horizon".into(), json!(d.horizon));
+            map.insert("samples".into(), json!(d.samples));
+            map.insert("survivors".into(), json!(d.survivors));
+            map.insert(
+                "survivor_rate".into(),
+                json!(d.survivors as f64 / d.samples.max(1) as f64),
+            );
+            map.insert("fell_back".into(), json!(d.fell_back));
+            map.insert("action".into(), json!(d.action));
         }
         let step = self.env.step(action);
         self.actions

@@ -10,15 +10,15 @@ use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, Mode, Optio
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, ValueEnum)]
-pub enum ModeArg {
+pub(crate) enum ModeArg {
     Paper,
     Improved,
 }
 
 /// Which agent and, for PB agents, how it plans.
 #[derive(Args, Clone)]
-pub struct AgentArgs {
-    /// idle | random[:P] | flap-every-N | pb-uniform | pb-cnn | a3c
+pub(crate) struct AgentArgs {
+    /// idle | random (flaps with probability 0.1; random:P with P) | flap-every-N | pb-uniform | pb-cnn | a3c
     #[arg(long, default_value = "pb-uniform")]
     pub agent: String,
     /// The trained network of `a3c` (from `pbbot train-a3c`).
@@ -103,18 +103,18 @@ pub struct AgentArgs {
 }
 
 impl AgentArgs {
-    pub fn is_planner(&self) -> bool {
+    pub(crate) fn is_planner(&self) -> bool {
         self.agent.starts_with("pb-")
     }
 
-    pub fn mode(&self) -> Mode {
+    pub(crate) fn mode(&self) -> Mode {
         match self.mode {
             ModeArg::Paper => Mode::Paper,
             ModeArg::Improved => Mode::Improved,
         }
     }
 
-    pub fn budget(&self) -> Result<Budget> {
+    pub(crate) fn budget(&self) -> Result<Budget> {
         Ok(match (self.budget_ms, self.budget_samples) {
             (Some(ms), _) => {
                 if !(ms.is_finite() && ms > 0.0 && ms <= MAX_BUDGET_MS) {
@@ -132,14 +132,14 @@ impl AgentArgs {
         })
     }
 
-    pub fn budget_label(&self) -> Result<String> {
+    pub(crate) fn budget_label(&self) -> Result<String> {
         Ok(match self.budget()? {
             Budget::Millis(ms) => format!("{ms}ms"),
             Budget::Samples(n) => format!("N={n}"),
         })
     }
 
-    pub fn options(&self) -> Result<Options> {
+    pub(crate) fn options(&self) -> Result<Options> {
         let mut o = Options::for_mode(self.mode());
         if let Some(c) = self.horizon {
             o.initial_horizon = c;
@@ -216,7 +216,7 @@ impl AgentArgs {
     }
 
     /// A factory of fresh agents (one per game), validating every flag up front.
-    pub fn factory(&self) -> Result<Box<dyn Fn() -> Box<dyn Agent> + Sync>> {
+    pub(crate) fn factory(&self) -> Result<Box<dyn Fn() -> Box<dyn Agent> + Sync>> {
         let name = self.agent.clone();
         if let Some(rest) = name.strip_prefix("flap-every-") {
             let n: u64 =
@@ -257,7 +257,7 @@ impl AgentArgs {
 
     /// A factory of PB agents for `pb-uniform` / `pb-cnn` (None for other agents). The CNN is
     /// loaded once here, so a bad model file fails before any game starts.
-    pub fn pb_maker(&self) -> Result<Option<Box<dyn Fn() -> PbAgent + Sync>>> {
+    pub(crate) fn pb_maker(&self) -> Result<Option<Box<dyn Fn() -> PbAgent + Sync>>> {
         let prior: Box<dyn Fn() -> Box<dyn Prior> + Sync> = match self.agent.as_str() {
             "pb-uniform" => {
                 let alpha0 = self.alpha0;
@@ -279,7 +279,7 @@ impl AgentArgs {
     }
 
     /// The mode and budget labels of a planner's results (None, None for other agents).
-    pub fn labels(&self) -> Result<(Option<String>, Option<String>)> {
+    pub(crate) fn labels(&self) -> Result<(Option<String>, Option<String>)> {
         if self.is_planner() {
             let mode = match self.mode {
                 ModeArg::Paper => "paper",
@@ -294,7 +294,7 @@ impl AgentArgs {
 
 impl AgentArgs {
     /// Flags for `agent` with every other option at its default.
-    pub fn parse_agent(agent: &str, mode: ModeArg, budget_ms: f64) -> AgentArgs {
+    pub(crate) fn parse_agent(agent: &str, mode: ModeArg, budget_ms: f64) -> AgentArgs {
         AgentArgs {
             agent: agent.to_string(),
             prior: PathBuf::from(DEFAULT_PRIOR),

@@ -4,13 +4,13 @@ use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Args)]
-pub struct ExperimentArgs {
+pub(crate) struct ExperimentArgs {
     #[command(subcommand)]
     pub command: ExperimentCommand,
 }
 
 #[derive(Subcommand)]
-pub enum ExperimentCommand {
+pub(crate) enum ExperimentCommand {
     /// Run the paper's experiments (Fig. 2, 3(a), 3(a′), 3(b), 3(c)) and write report.md.
     Paper(PaperArgs),
     /// Combine the folders of `--shard` runs and write the tables, charts and report.
@@ -18,7 +18,7 @@ pub enum ExperimentCommand {
 }
 
 #[derive(Args)]
-pub struct PaperArgs {
+pub(crate) struct PaperArgs {
     /// A pipeline check in a few minutes: 2 games per setting, games capped at 2 pipes.
     #[arg(long)]
     pub quick: bool,
@@ -61,7 +61,7 @@ pub struct PaperArgs {
 }
 
 #[derive(Args)]
-pub struct MergeArgs {
+pub(crate) struct MergeArgs {
     /// Shard output folders.
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 /// Which game: a preset and an optional TOML overlay.
 #[derive(Args, Clone)]
-pub struct GameArgs {
+pub(crate) struct GameArgs {
     /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
     #[arg(long, default_value = "dqn")]
     pub preset: String,
@@ -23,7 +23,7 @@ pub struct GameArgs {
 }
 
 impl GameArgs {
-    pub fn rules(&self) -> Result<Rules> {
+    pub(crate) fn rules(&self) -> Result<Rules> {
         let base = Preset::from_name(&self.preset)?.rules();
         Ok(match &self.physics {
             Some(path) => Rules::overlay_file(&base, path)?,
@@ -31,7 +31,7 @@ impl GameArgs {
         })
     }
 
-    pub fn limits(&self) -> Limits {
+    pub(crate) fn limits(&self) -> Limits {
         Limits {
             max_score: self.max_score,
             max_frames: self.max_frames,

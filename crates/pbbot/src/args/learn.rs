@@ -6,7 +6,7 @@ use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
 #[derive(Args)]
-pub struct CollectArgs {
+pub(crate) struct CollectArgs {
     #[command(flatten)]
     pub game: GameArgs,
     #[command(flatten)]
@@ -23,13 +23,13 @@ pub struct CollectArgs {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
-pub enum OptimizerArg {
+pub(crate) enum OptimizerArg {
     Sgd,
     Adam,
 }
 
 #[derive(Args)]
-pub struct TrainPriorArgs {
+pub(crate) struct TrainPriorArgs {
     /// Dataset from `pbbot collect`.
     #[arg(long, value_name = "FILE")]
     pub data: PathBuf,
@@ -66,14 +66,14 @@ pub struct TrainPriorArgs {
 }
 
 #[derive(Args)]
-pub struct PriorArgs {
+pub(crate) struct PriorArgs {
     /// The checkpoint.
     #[arg(long, value_name = "FILE", default_value = super::DEFAULT_PRIOR)]
     pub prior: PathBuf,
 }
 
 #[derive(Args)]
-pub struct TrainA3cArgs {
+pub(crate) struct TrainA3cArgs {
     #[command(flatten)]
     pub config: Config,
     /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.

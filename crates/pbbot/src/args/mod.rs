@@ -21,21 +21,21 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 /// The shipped prior, relative to the repository root.
-pub const DEFAULT_PRIOR: &str = "models/prior-default.safetensors";
+pub(crate) const DEFAULT_PRIOR: &str = "models/prior-default.safetensors";
 /// The shipped A3C model, relative to the repository root.
-pub const DEFAULT_A3C: &str = "models/a3c-features.safetensors";
+pub(crate) const DEFAULT_A3C: &str = "models/a3c-features.safetensors";
 
 /// Longest ε a decision may think (a minute; the paper's are 1.5–40 ms).
-pub const MAX_BUDGET_MS: f64 = 60_000.0;
+pub(crate) const MAX_BUDGET_MS: f64 = 60_000.0;
 /// Most plans a decision may sample.
-pub const MAX_BUDGET_SAMPLES: u64 = 10_000_000;
+pub(crate) const MAX_BUDGET_SAMPLES: u64 = 10_000_000;
 /// Most games one command may play.
-pub const MAX_GAMES: u64 = 1_000_000;
+pub(crate) const MAX_GAMES: u64 = 1_000_000;
 /// Most worker threads (`--threads`).
-pub const MAX_THREADS: usize = 1024;
+pub(crate) const MAX_THREADS: usize = 1024;
 
 /// Checks a count flag against its bounds (an error naming the flag otherwise).
-pub fn check_count(flag: &str, n: u64, max: u64) -> Result<()> {
+pub(crate) fn check_count(flag: &str, n: u64, max: u64) -> Result<()> {
     if n == 0 || n > max {
         bail!("{flag} must be between 1 and {max}, got {n}");
     }
@@ -46,7 +46,7 @@ pub fn check_count(flag: &str, n: u64, max: u64) -> Result<()> {
 /// defaults); otherwise, for a default path, the copy in the repository the running binary
 /// was built in (`target/<profile>/pbbot` → the repository root), so the defaults work from
 /// any directory.
-pub fn shipped(path: &std::path::Path) -> PathBuf {
+pub(crate) fn shipped(path: &std::path::Path) -> PathBuf {
     let is_default =
         path == std::path::Path::new(DEFAULT_PRIOR) || path == std::path::Path::new(DEFAULT_A3C);
     if path.exists() || !is_default {
@@ -65,13 +65,13 @@ pub fn shipped(path: &std::path::Path) -> PathBuf {
 /// Bots that think about physics: probabilistic-programming agents for Flappy Bird.
 #[derive(Parser)]
 #[command(name = "pbbot", version, about)]
-pub struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     pub command: Command,
 }
 
 #[derive(Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// The demo: PB-CNN and PB-Uniform in both planner modes at ε = 1.5 ms, as a table.
     Demo(DemoArgs),
     /// Play one game and print what happened.

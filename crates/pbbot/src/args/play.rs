@@ -5,7 +5,7 @@ use clap::Args;
 use std::path::PathBuf;
 
 #[derive(Args)]
-pub struct EvalArgs {
+pub(crate) struct EvalArgs {
     #[command(flatten)]
     pub game: GameArgs,
     #[command(flatten)]
@@ -32,7 +32,7 @@ pub struct EvalArgs {
 }
 
 #[derive(Args)]
-pub struct DemoArgs {
+pub(crate) struct DemoArgs {
     /// Games per row.
     #[arg(long, default_value_t = 5)]
     pub games: u64,
@@ -51,7 +51,7 @@ pub struct DemoArgs {
 }
 
 #[derive(Args)]
-pub struct PlayArgs {
+pub(crate) struct PlayArgs {
     #[command(flatten)]
     pub game: GameArgs,
     #[command(flatten)]
@@ -77,7 +77,7 @@ pub struct PlayArgs {
 }
 
 #[derive(Args)]
-pub struct FitArgs {
+pub(crate) struct FitArgs {
     #[command(flatten)]
     pub game: GameArgs,
     /// Frames to watch.
@@ -89,14 +89,14 @@ pub struct FitArgs {
 }
 
 #[derive(Args)]
-pub struct RulesArgs {
+pub(crate) struct RulesArgs {
     /// Preset to print.
     #[arg(long, default_value = "dqn")]
     pub preset: String,
 }
 
 #[derive(Args)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

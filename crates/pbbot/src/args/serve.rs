@@ -4,7 +4,7 @@ use super::AgentArgs;
 use clap::Args;
 
 #[derive(Args)]
-pub struct ServeArgs {
+pub(crate) struct ServeArgs {
     #[command(flatten)]
     pub agent: AgentArgs,
     /// Serve one session on standard input / output.

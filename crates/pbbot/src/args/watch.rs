@@ -4,10 +4,10 @@ use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
 /// Where human games go by default.
-pub const DEFAULT_HUMANS: &str = "results/humans.jsonl";
+pub(super) const DEFAULT_HUMANS: &str = "results/humans.jsonl";
 
 #[derive(Args)]
-pub struct WatchArgs {
+pub(crate) struct WatchArgs {
     /// The agent the page starts with: pb-cnn, pb-uniform, a3c or human.
     #[arg(long, default_value = "pb-cnn")]
     pub agent: String,
@@ -35,19 +35,19 @@ pub struct WatchArgs {
 }
 
 #[derive(Args)]
-pub struct HumansArgs {
+pub(crate) struct HumansArgs {
     #[command(subcommand)]
     pub command: HumansCommand,
 }
 
 #[derive(Subcommand)]
-pub enum HumansCommand {
+pub(crate) enum HumansCommand {
     /// Mean ± 95% CI, median and best of the recorded human games.
     Summary(HumansSummaryArgs),
 }
 
 #[derive(Args)]
-pub struct HumansSummaryArgs {
+pub(crate) struct HumansSummaryArgs {
     /// The results file `pbbot watch` writes.
     #[arg(long, default_value = DEFAULT_HUMANS)]
     pub file: PathBuf,

@@ -99,7 +99,7 @@ fn rollout_steps(sim: &FlappySim, opts: &Options, samples: u64, seed: u64) -> u6
     decide(sim, &[1.0, 1.0], Budget::Samples(samples), opts, seed, &[]).plan_steps
 }
 
-pub fn run(a: BenchArgs) -> Result<()> {
+pub(crate) fn run(a: BenchArgs) -> Result<()> {
     if a.repeats == 0 || !(a.scale.is_finite() && a.scale > 0.0) {
         bail!("--repeats must be ≥ 1 and --scale a positive number");
     }

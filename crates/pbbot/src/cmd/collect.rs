@@ -5,7 +5,7 @@ use crate::ui::bar;
 use anyhow::{Context, Result};
 use prior::dataset::Dataset;
 
-pub fn run(a: CollectArgs) -> Result<()> {
+pub(crate) fn run(a: CollectArgs) -> Result<()> {
     // 6.4 kB a frame: a million frames is 6.4 GB of dataset.
     check_count("--frames", a.frames as u64, 1_000_000)?;
     let rules = a.game.rules()?;

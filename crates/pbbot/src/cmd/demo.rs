@@ -5,7 +5,7 @@ use crate::games::play_logged;
 use crate::ui::print_table;
 use anyhow::{Result, bail};
 
-pub fn run(a: DemoArgs) -> Result<()> {
+pub(crate) fn run(a: DemoArgs) -> Result<()> {
     if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0 && a.gif_seconds <= 600.0) {
         bail!("--gif-seconds must be a positive number of seconds up to 600");
     }

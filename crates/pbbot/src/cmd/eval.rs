@@ -5,7 +5,7 @@ use crate::games::{evaluate, with_threads};
 use crate::ui::{atomic_write, print_table};
 use anyhow::{Result, bail};
 
-pub fn run(a: EvalArgs) -> Result<()> {
+pub(crate) fn run(a: EvalArgs) -> Result<()> {
     let summary = with_threads(a.threads, || {
         let Some(end) = a.first_game.checked_add(a.games) else {
             bail!("--first-game plus --games must fit in 64 bits");

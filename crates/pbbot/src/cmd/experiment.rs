@@ -106,7 +106,7 @@ fn merge(a: MergeArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn run(a: ExperimentArgs) -> Result<()> {
+pub(crate) fn run(a: ExperimentArgs) -> Result<()> {
     match a.command {
         ExperimentCommand::Paper(p) => paper(p),
         ExperimentCommand::Merge(m) => merge(m),

@@ -7,7 +7,7 @@ use flappy::arena::play_game;
 use planner::agent::{PbAgent, UniformPrior};
 use planner::{Budget, Options};
 
-pub fn run(a: FitArgs) -> Result<()> {
+pub(crate) fn run(a: FitArgs) -> Result<()> {
     let rules = a.game.rules()?;
     let mut agent = PbAgent::new(
         "pb-uniform",

@@ -3,7 +3,7 @@
 use crate::args::{HumansArgs, HumansCommand};
 use anyhow::{Context, Result, bail};
 
-pub fn run(a: HumansArgs) -> Result<()> {
+pub(crate) fn run(a: HumansArgs) -> Result<()> {
     let HumansCommand::Summary(s) = a.command;
     let (games, bad) = viewer::humans::read(&s.file)
         .with_context(|| format!("cannot read {}", s.file.display()))?;

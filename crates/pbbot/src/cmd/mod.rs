@@ -1,16 +1,16 @@
 //! One module per command, each with `run(args)`; none imports another.
 
-pub mod bench;
-pub mod collect;
-pub mod demo;
-pub mod eval;
-pub mod experiment;
-pub mod fit;
-pub mod humans;
-pub mod play;
-pub mod prior;
-pub mod rules;
-pub mod serve;
-pub mod train_a3c;
-pub mod train_prior;
-pub mod watch;
+pub(crate) mod bench;
+pub(crate) mod collect;
+pub(crate) mod demo;
+pub(crate) mod eval;
+pub(crate) mod experiment;
+pub(crate) mod fit;
+pub(crate) mod humans;
+pub(crate) mod play;
+pub(crate) mod prior;
+pub(crate) mod rules;
+pub(crate) mod serve;
+pub(crate) mod train_a3c;
+pub(crate) mod train_prior;
+pub(crate) mod watch;

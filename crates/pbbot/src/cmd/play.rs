@@ -49,7 +49,7 @@ impl Agent for PlanLogger {
     }
 }
 
-pub fn run(a: PlayArgs) -> Result<()> {
+pub(crate) fn run(a: PlayArgs) -> Result<()> {
     let rules = a.game.rules()?;
     if a.gif_every == 0 {
         bail!("--gif-every must be at least 1");

@@ -6,7 +6,7 @@ use prior::CnnPrior;
 
 /// The paper's Figure 2 check: α on a frame where the bird must climb and one where it must
 /// fall.
-pub fn run(a: PriorArgs) -> Result<()> {
+pub(crate) fn run(a: PriorArgs) -> Result<()> {
     let mut cnn = CnnPrior::load(&a.prior)?;
     println!(
         "α = (flap, idle) from {} (paper: climb ≈ (3.6, 16.8), fall ≈ (0.7, 19.7))",

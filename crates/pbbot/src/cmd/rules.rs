@@ -4,7 +4,7 @@ use crate::args::RulesArgs;
 use anyhow::Result;
 use flappy::Preset;
 
-pub fn run(a: RulesArgs) -> Result<()> {
+pub(crate) fn run(a: RulesArgs) -> Result<()> {
     print!("{}", Preset::from_name(&a.preset)?.rules().to_toml());
     Ok(())
 }

@@ -8,7 +8,7 @@ use std::io::Write;
 use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-pub fn run(a: ServeArgs) -> Result<()> {
+pub(crate) fn run(a: ServeArgs) -> Result<()> {
     if a.agent.agent == "pb-cnn" {
         // The protocol carries positions, not the frames φ(s) the CNN reads; playing on
         // would silently be PB-Uniform.

@@ -114,7 +114,7 @@ fn train_with<N: Network>(
     Ok(learner.state)
 }
 
-pub fn run(a: TrainA3cArgs) -> Result<()> {
+pub(crate) fn run(a: TrainA3cArgs) -> Result<()> {
     a.config.validate().map_err(anyhow::Error::msg)?;
     if a.log_every == 0 || a.checkpoint_every == 0 {
         bail!("--log-every and --checkpoint-every must be at least 1");

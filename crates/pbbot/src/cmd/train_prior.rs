@@ -45,7 +45,7 @@ impl Progress for Bars {
     }
 }
 
-pub fn run(a: TrainPriorArgs) -> Result<()> {
+pub(crate) fn run(a: TrainPriorArgs) -> Result<()> {
     if !(a.heldout > 0.0 && a.heldout < 1.0) {
         bail!(
             "--heldout must be a fraction in (0, 1), got {}: the held-out loss is how a prior is judged",

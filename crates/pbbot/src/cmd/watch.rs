@@ -4,7 +4,7 @@ use crate::args::WatchArgs;
 use anyhow::{Context, Result, bail};
 use std::net::TcpListener;
 
-pub fn run(a: WatchArgs) -> Result<()> {
+pub(crate) fn run(a: WatchArgs) -> Result<()> {
     if !["pb-cnn", "pb-uniform", "a3c", "human"].contains(&a.agent.as_str()) {
         bail!(
             "unknown agent `{}` (pb-cnn, pb-uniform, a3c, human)",
