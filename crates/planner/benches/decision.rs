@@ -3,26 +3,9 @@
 //! throughput figures of the README; this is the regression check.)
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use flappy::agents::hover;
-use flappy::{Env, Limits, Preset};
-use physics::Observer;
-use planner::flappy_sim::FlappySim;
+use planner::flappy_sim::mid_game;
 use planner::{Budget, Options, decide};
 use std::hint::black_box;
-
-/// The bird a second into a game, pipes on screen, the physics fitted.
-fn mid_game(opts: &Options) -> FlappySim {
-    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
-    let (mut obs, _) = env.reset(5);
-    let mut observer = Observer::new();
-    observer.new_game(&obs);
-    for _ in 0..60 {
-        let a = hover(&obs);
-        obs = env.step(a).obs;
-        observer.observe(a.index(), &obs);
-    }
-    FlappySim::new(&observer, &obs, opts)
-}
 
 fn decisions(c: &mut Criterion) {
     let modes = [

@@ -430,6 +430,22 @@ impl Simulator for FlappySim {
     }
 }
 
+/// The benchmarks' workload: the world a second into a seeded game on the dqn rules, after
+/// hovering play (pipes on screen, the physics fitted), as a decision under `opts` sees it.
+/// `pbbot bench` and `cargo bench -p planner` measure decisions here.
+pub fn mid_game(opts: &Options) -> FlappySim {
+    let mut env = flappy::Env::new(flappy::Preset::Dqn.rules(), flappy::Limits::default());
+    let (mut obs, _) = env.reset(5);
+    let mut observer = Observer::new();
+    observer.new_game(&obs);
+    for _ in 0..60 {
+        let a = flappy::agents::hover(&obs);
+        obs = env.step(a).obs;
+        observer.observe(a.index(), &obs);
+    }
+    FlappySim::new(&observer, &obs, opts)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

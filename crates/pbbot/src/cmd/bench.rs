@@ -6,8 +6,7 @@ use crate::summary::median;
 use anyhow::{Result, bail};
 use flappy::render::{FRAME_LEN, render80};
 use flappy::{Action, Env, Limits, Preset};
-use physics::Observer;
-use planner::flappy_sim::FlappySim;
+use planner::flappy_sim::{FlappySim, mid_game};
 use planner::{Budget, Options, decide};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -81,20 +80,6 @@ fn render_frames(n: u64) -> u64 {
     n
 }
 
-/// A mid-game decision context: the observer has watched some play, pipes are on screen.
-fn planning_world(opts: &Options) -> FlappySim {
-    let mut env = Env::new(Preset::Dqn.rules(), Limits::default());
-    let (mut obs, _) = env.reset(5);
-    let mut o = Observer::new();
-    o.new_game(&obs);
-    for _ in 0..60 {
-        let a = hover(&obs);
-        obs = env.step(a).obs;
-        o.observe(a.index(), &obs);
-    }
-    FlappySim::new(&o, &obs, opts)
-}
-
 fn rollout_steps(sim: &FlappySim, opts: &Options, samples: u64, seed: u64) -> u64 {
     decide(sim, &[1.0, 1.0], Budget::Samples(samples), opts, seed, &[]).plan_steps
 }
@@ -114,8 +99,8 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         pilot: 0.0,
         ..improved
     };
-    let sim = planning_world(&improved);
-    let sim_open = planning_world(&open);
+    let sim = mid_game(&improved);
+    let sim_open = mid_game(&open);
     let rollout_steps_per_s = rate(a.repeats, || rollout_steps(&sim, &improved, scaled(2e4), 1));
     let rollout_steps_per_s_open = rate(a.repeats, || {
         rollout_steps(&sim_open, &open, scaled(2e4), 1)
