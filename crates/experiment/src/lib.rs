@@ -161,6 +161,57 @@ impl AgentKind {
     }
 }
 
+/// A cell's planner mode, as it is written in shard files (`""` for a player that does not
+/// plan); anything else in a file is an error, never a silent default.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum CellMode {
+    /// Algorithm 1 as printed.
+    #[serde(rename = "paper")]
+    Paper,
+    /// The improved planner.
+    #[serde(rename = "improved")]
+    Improved,
+    /// Not a planner (A3C).
+    #[serde(rename = "")]
+    NotPlanning,
+}
+
+impl CellMode {
+    /// The name in keys, rows and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            CellMode::Paper => "paper",
+            CellMode::Improved => "improved",
+            CellMode::NotPlanning => "",
+        }
+    }
+}
+
+/// How a cell's budget is counted, as written in shard files (`""` for a player without one).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum BudgetKind {
+    /// ε, milliseconds per decision.
+    #[serde(rename = "eps")]
+    Millis,
+    /// N, plans per decision.
+    #[serde(rename = "samples")]
+    Samples,
+    /// No budget (A3C).
+    #[serde(rename = "")]
+    NoBudget,
+}
+
+impl BudgetKind {
+    /// The name in keys, rows and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            BudgetKind::Millis => "eps",
+            BudgetKind::Samples => "samples",
+            BudgetKind::NoBudget => "",
+        }
+    }
+}
+
 /// One seeded game of the grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
@@ -168,10 +219,10 @@ pub struct Cell {
     pub stage: Stage,
     /// The player.
     pub agent: AgentKind,
-    /// Planner mode (`paper` / `improved`), empty for A3C.
-    pub mode: String,
-    /// "eps" (ms) or "samples" (N), empty for A3C.
-    pub budget_kind: String,
+    /// Planner mode.
+    pub mode: CellMode,
+    /// How `budget` counts.
+    pub budget_kind: BudgetKind,
     /// ε in ms or N.
     pub budget: f64,
     /// Game index; its seed is `game_seed(settings.seed, game)`.
@@ -185,8 +236,8 @@ impl Cell {
             "{}/{}/{}/{}{}/{}",
             self.stage.name(),
             self.agent.name(),
-            self.mode,
-            self.budget_kind,
+            self.mode.name(),
+            self.budget_kind.name(),
             self.budget,
             self.game
         )
@@ -197,8 +248,8 @@ impl Cell {
         format!(
             "{}/{}/{}{}",
             self.agent.name(),
-            self.mode,
-            self.budget_kind,
+            self.mode.name(),
+            self.budget_kind.name(),
             self.budget
         )
     }
@@ -227,14 +278,14 @@ pub struct CellResult {
 pub fn grid(settings: &Settings) -> Vec<Cell> {
     let mut cells = Vec::new();
     let planners = [AgentKind::PbCnn, AgentKind::PbUniform];
-    let modes = ["paper", "improved"];
-    let mut push = |stage, agent, mode: &str, kind: &str, budget: f64| {
+    let modes = [CellMode::Paper, CellMode::Improved];
+    let mut push = |stage, agent, mode, budget_kind, budget: f64| {
         for game in 0..settings.games {
             cells.push(Cell {
                 stage,
                 agent,
-                mode: mode.into(),
-                budget_kind: kind.into(),
+                mode,
+                budget_kind,
                 budget,
                 game,
             });
@@ -243,18 +294,30 @@ pub fn grid(settings: &Settings) -> Vec<Cell> {
     for agent in planners {
         for mode in modes {
             for &eps in &settings.epsilons_ms {
-                push(Stage::Fig3a, agent, mode, "eps", eps);
+                push(Stage::Fig3a, agent, mode, BudgetKind::Millis, eps);
             }
         }
     }
     for agent in planners {
         for mode in modes {
             for &n in &settings.sample_budgets {
-                push(Stage::Fig3aSamples, agent, mode, "samples", n as f64);
+                push(
+                    Stage::Fig3aSamples,
+                    agent,
+                    mode,
+                    BudgetKind::Samples,
+                    n as f64,
+                );
             }
         }
     }
-    push(Stage::A3cEval, AgentKind::A3c, "", "", 0.0);
+    push(
+        Stage::A3cEval,
+        AgentKind::A3c,
+        CellMode::NotPlanning,
+        BudgetKind::NoBudget,
+        0.0,
+    );
     cells
 }
 
@@ -376,25 +439,31 @@ struct Players {
 
 impl Players {
     fn agent(&self, cell: &Cell) -> Result<Box<dyn Agent>, String> {
-        let mode = if cell.mode == "paper" {
-            Mode::Paper
-        } else {
-            Mode::Improved
+        let planner = || -> Result<(Options, Budget), String> {
+            let mode = match cell.mode {
+                CellMode::Paper => Mode::Paper,
+                CellMode::Improved => Mode::Improved,
+                CellMode::NotPlanning => {
+                    return Err(format!("{}: a planner needs a mode", cell.key()));
+                }
+            };
+            let budget = match cell.budget_kind {
+                BudgetKind::Millis => Budget::Millis(cell.budget),
+                BudgetKind::Samples => Budget::Samples(cell.budget as u64),
+                BudgetKind::NoBudget => {
+                    return Err(format!("{}: a planner needs a budget", cell.key()));
+                }
+            };
+            Ok((Options::for_mode(mode), budget))
         };
-        let budget = if cell.budget_kind == "eps" {
-            Budget::Millis(cell.budget)
-        } else {
-            Budget::Samples(cell.budget as u64)
-        };
-        let options = Options::for_mode(mode);
         Ok(match cell.agent {
-            AgentKind::PbUniform => Box::new(PbAgent::new(
-                "pb-uniform",
-                Box::new(UniformPrior { alpha0: 1.0 }),
-                options,
-                budget,
-            )),
+            AgentKind::PbUniform => {
+                let (options, budget) = planner()?;
+                let prior = Box::new(UniformPrior { alpha0: 1.0 });
+                Box::new(PbAgent::new("pb-uniform", prior, options, budget))
+            }
             AgentKind::PbCnn => {
+                let (options, budget) = planner()?;
                 let cnn = self.cnn.clone().ok_or("the CNN prior is not loaded")?;
                 Box::new(PbAgent::new("pb-cnn", Box::new(cnn), options, budget))
             }
@@ -786,8 +855,8 @@ pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
             SettingSummary {
                 stage: first.stage,
                 agent: first.agent.name().into(),
-                mode: first.mode.clone(),
-                budget_kind: first.budget_kind.clone(),
+                mode: first.mode.name().to_string(),
+                budget_kind: first.budget_kind.name().to_string(),
                 budget: first.budget,
                 games: v.len(),
                 mean,

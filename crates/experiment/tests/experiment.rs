@@ -229,3 +229,29 @@ fn beta_density_integrates_to_one_and_gamma_is_exact_on_integers() {
         assert!((integral - 1.0).abs() < 1e-3, "Beta({a},{b}): {integral}");
     }
 }
+
+#[test]
+fn cells_are_written_as_before_and_a_mistyped_mode_is_an_error() {
+    let settings = Settings::quick();
+    let cells = grid(&settings);
+    let planner = serde_json::to_value(&cells[0]).unwrap();
+    assert_eq!(planner["mode"], "paper");
+    assert_eq!(planner["budget_kind"], "eps");
+    let a3c = serde_json::to_value(cells.last().unwrap()).unwrap();
+    assert_eq!(
+        (&a3c["mode"], &a3c["budget_kind"]),
+        (&"".into(), &"".into())
+    );
+    for cell in &cells {
+        let text = serde_json::to_string(cell).unwrap();
+        assert_eq!(
+            &serde_json::from_str::<experiment::Cell>(&text).unwrap(),
+            cell
+        );
+    }
+    // A typo in a shard file used to play the improved planner; now it does not parse.
+    let typo = serde_json::to_string(&cells[0])
+        .unwrap()
+        .replace("\"paper\"", "\"papr\"");
+    assert!(serde_json::from_str::<experiment::Cell>(&typo).is_err());
+}
