@@ -1,0 +1,247 @@
+//! The options of a decision: the mode, every named change of the improved planner, and the
+//! budget.
+
+use serde::{Deserialize, Serialize};
+
+/// Which variant of the algorithm to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Algorithm 1 as printed.
+    Paper,
+    /// Our improvements (see [`Options::improved`]).
+    Improved,
+}
+
+/// How a surviving plan updates α.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum AlphaUpdate {
+    /// α_i += count of action i in the plan (the paper).
+    Raw,
+    /// α_i += count / h: each survivor adds a total weight of one, so α does not collapse
+    /// after one long plan.
+    Normalized,
+    /// α stays at the prior.
+    Frozen,
+}
+
+/// How the first action is chosen from the samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum DecisionRule {
+    /// argmax of survivor counts per first action (the paper).
+    Count,
+    /// argmax of survivors / trials per first action: unbiased by how often the prior
+    /// proposes each action.
+    Rate,
+    /// argmax of the best plan per first action (ties: the survival rate): "how long can I
+    /// last if I do this and then play well", which still ranks actions when few or no plans
+    /// reach the horizon. A plan's value is the steps it survived plus the steps it kept
+    /// clear of every obstacle's margin, plus its closest approach as a fraction: with mean
+    /// impulses the rollouts are deterministic, so the best plan is not a lucky noise draw.
+    Longest,
+    /// argmax of the rate at which plans reach a score of H*, the score that at least
+    /// [`Options::quantile`] plans reached (ties: the mean score), where a plan's score is
+    /// the steps it survived plus the steps it kept clear of every obstacle's margin. Clear
+    /// survivors score 2h, so with enough of them this is [`DecisionRule::Rate`]; with none
+    /// it still ranks actions, like [`DecisionRule::Longest`], but on several plans instead
+    /// of the single luckiest one, and preferring room for noise. It needs no fallback.
+    Quantile,
+}
+
+/// What to do when no plan survived (not used by [`DecisionRule::Quantile`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Fallback {
+    /// Action 0 ("do nothing").
+    Idle,
+    /// The first action of the plan that survived longest (ties: the longer mean survival).
+    Longest,
+}
+
+/// How a rollout imagines each action's impulse γ ~ N(μ_a, σ_a).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Impulses {
+    /// One draw per step (the paper): a plan's survival is then one noise realisation, and
+    /// choosing the plan that survived is choosing the luckiest draw.
+    Sampled,
+    /// γ = μ_a, and σ_a becomes a clearance margin (see [`Options::clearance`]): plans are
+    /// judged on how the mean bird fares with room for the noise around it.
+    Mean,
+}
+
+/// How a rollout imagines the pipes not yet on screen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum UnseenPipes {
+    /// Each rollout draws their gaps from the gaps seen so far: a plan that survives has then
+    /// also met convenient gaps, and choosing it is betting on them.
+    Draw,
+    /// The bird must stay within the span of every gap seen so far: no bet on an unseen gap,
+    /// which is seen (and planned for) long before it arrives.
+    Span,
+}
+
+/// Every knob of the planner, with the paper's names.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    /// c: the initial simulation horizon in frames.
+    pub initial_horizon: usize,
+    /// δ: frames added to the horizon after each surviving plan.
+    pub horizon_step: usize,
+    /// Upper bound on the horizon (the paper has none; without it h grows without limit).
+    pub horizon_cap: usize,
+    /// α update rule.
+    pub alpha_update: AlphaUpdate,
+    /// Decision rule.
+    pub decision: DecisionRule,
+    /// No-survivor fallback.
+    pub fallback: Fallback,
+    /// Common random numbers: each sampled plan is simulated once per first action, with the
+    /// same θ, later actions and impulses, so first actions are compared on equal futures.
+    pub paired_first_action: bool,
+    /// Samples per synchronous round; α and h are updated after each round, in sample
+    /// order. 1 = the paper's fully sequential loop. Any value gives the same decisions on
+    /// any thread count.
+    pub round: usize,
+    /// Run each round's samples on rayon's pool.
+    pub parallel: bool,
+    /// Plans carried over: the longest-lived plans of the previous decision that began with
+    /// the action taken are simulated again (shifted by one frame) before sampling, so good
+    /// plans once found are not lost to sampling noise. 0 = none (the paper).
+    pub carry: usize,
+    /// K of [`DecisionRule::Quantile`]: H* is the horizon that at least K plans reached.
+    pub quantile: usize,
+    /// How impulses are imagined.
+    pub impulses: Impulses,
+    /// z: imagined obstacles are widened by z times the spread the fitted noise gives the
+    /// bird's height since its last flap (0 = none; deterministic physics has no spread).
+    /// Used with [`Impulses::Mean`].
+    pub clearance: f64,
+    /// How pipes not yet on screen are imagined.
+    pub unseen: UnseenPipes,
+    /// Fraction of samples that refine one of the best plans found so far (one action
+    /// changed shortly before it crashed) instead of drawing a new θ; 0 = none (the paper).
+    pub refine: f64,
+    /// Fraction of sampled plans handed to the world's closed-loop [`Simulator::pilot`] after
+    /// a prefix of 1 + U{0..=prefix} actions ~ Categorical(θ); the rest stay open-loop (every
+    /// action sampled, the paper). A piloted plan answers "this start, then sensible play",
+    /// which noise does not fool and which survives where blind sequences rarely do; the
+    /// open-loop ones still find the odd manoeuvre the pilot would not fly. 0 = none.
+    pub pilot: f64,
+    /// Longest sampled prefix (after the first action) of a piloted plan.
+    pub prefix: usize,
+    /// A horizon in world terms: where the fitted pipes take more than `horizon_cap` frames to
+    /// move this many pipe spacings, the cap (and the initial horizon, in proportion) grows
+    /// to that many frames, so slow or sparse pipes are planned as far ahead in pipes as the
+    /// default ones (at most [`MAX_WORLD_HORIZON`]). 0 = frames as given (the paper).
+    #[serde(default)]
+    pub horizon_pipes: f64,
+}
+
+/// Longest horizon [`Options::horizon_pipes`] stretches to, in frames.
+pub const MAX_WORLD_HORIZON: usize = 1000;
+
+impl Options {
+    /// Algorithm 1 as printed.
+    pub fn paper() -> Options {
+        Options {
+            initial_horizon: 20,
+            horizon_step: 1,
+            horizon_cap: 90,
+            alpha_update: AlphaUpdate::Raw,
+            decision: DecisionRule::Count,
+            fallback: Fallback::Idle,
+            paired_first_action: false,
+            round: 1,
+            parallel: false,
+            carry: 0,
+            quantile: 1,
+            impulses: Impulses::Sampled,
+            clearance: 0.0,
+            unseen: UnseenPipes::Draw,
+            refine: 0.0,
+            pilot: 0.0,
+            prefix: 0,
+            horizon_pipes: 0.0,
+        }
+    }
+
+    /// The default: normalised α updates, the longest-survival decision (with clearance:
+    /// see [`DecisionRule::Longest`]), common random numbers across first actions, plans
+    /// carried over between decisions and refined within one, mean impulses with a clearance
+    /// margin of 4.5σ, unseen pipes as the span of the gaps seen, an initial horizon of 60
+    /// frames, and plans handed to the world's pilot after a sampled prefix of up to 1 + 4
+    /// actions.
+    pub fn improved() -> Options {
+        Options {
+            pilot: 1.0,
+            prefix: 4,
+            alpha_update: AlphaUpdate::Normalized,
+            decision: DecisionRule::Longest,
+            fallback: Fallback::Longest,
+            paired_first_action: true,
+            carry: 1,
+            quantile: 4,
+            impulses: Impulses::Mean,
+            // A flap happens thousands of times a game: at 3σ one in ~700 comes out beyond the
+            // margin, at 4.5σ one in ~300,000 (measured in the README's noise table).
+            clearance: 4.5,
+            unseen: UnseenPipes::Span,
+            refine: 0.5,
+            // Pipes are 86 px of overlap deep (22 frames): shorter horizons commit the bird to
+            // approaches it cannot finish (measured in the README's ablation).
+            initial_horizon: 60,
+            // The next gap and the one after it (72 frames with the default pipes: the 90-frame
+            // cap stands there).
+            horizon_pipes: 2.0,
+            ..Options::paper()
+        }
+    }
+
+    /// These options in a world whose pipes are `spacing` px apart and move `speed` px per
+    /// frame (see [`Options::horizon_pipes`]).
+    pub fn in_world(&self, spacing: f64, speed: f64) -> Options {
+        let frames = self.horizon_pipes * spacing / speed;
+        if !(frames.is_finite() && frames > self.horizon_cap as f64) || self.horizon_cap == 0 {
+            return *self;
+        }
+        let cap = (frames.ceil() as usize).min(MAX_WORLD_HORIZON);
+        Options {
+            initial_horizon: self.initial_horizon * cap / self.horizon_cap,
+            horizon_cap: cap,
+            ..*self
+        }
+    }
+
+    /// The options of a mode.
+    pub fn for_mode(mode: Mode) -> Options {
+        match mode {
+            Mode::Paper => Options::paper(),
+            Mode::Improved => Options::improved(),
+        }
+    }
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options::improved()
+    }
+}
+
+/// How long to think.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Budget {
+    /// ε: sample until this many milliseconds have passed (the paper's mode).
+    Millis(f64),
+    /// Draw exactly this many plans (deterministic for a given seed).
+    Samples(u64),
+}
