@@ -72,7 +72,7 @@ pub enum Policy {
 
 impl Policy {
     /// Reads a checkpoint (see [`checkpoint::load`]).
-    pub fn load(path: &Path) -> Result<Policy, String> {
+    pub fn load(path: &Path) -> Result<Policy, crate::Error> {
         Ok(match checkpoint::load(path)? {
             Loaded::Features(l, _) => Policy::Features(l.net),
             Loaded::Pixels(l, _) => Policy::Pixels(Box::new(l.net)),

@@ -7,7 +7,7 @@ use crate::conv::{self, ConvNet, PixelNet};
 use crate::features::obs_len;
 use crate::mlp::Mlp;
 use crate::train::{Learner, TrainState};
-use crate::{Config, Network, ObsKind};
+use crate::{Config, Error, Network, ObsKind};
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use prior::atomic_write;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
@@ -78,11 +78,19 @@ fn meta_for(obs: ObsKind, architecture: &str, config: &Config, state: &TrainStat
     }
 }
 
-fn write(path: &Path, bytes: &[u8], meta: &Meta) -> Result<(), String> {
-    let name = path.display();
-    atomic_write(path, bytes).map_err(|e| format!("cannot write {name}: {e}"))?;
-    let pretty = serde_json::to_vec_pretty(meta).map_err(|e| e.to_string())?;
-    atomic_write(&sidecar_path(path), &pretty).map_err(|e| format!("cannot write {name}: {e}"))
+fn write(path: &Path, bytes: &[u8], meta: &Meta) -> Result<(), Error> {
+    let failed = |source| Error::Write {
+        path: path.display().to_string(),
+        source,
+    };
+    atomic_write(path, bytes).map_err(failed)?;
+    let pretty = serde_json::to_vec_pretty(meta).map_err(encode)?;
+    atomic_write(&sidecar_path(path), &pretty).map_err(failed)
+}
+
+/// A checkpoint that cannot be encoded.
+fn encode(e: impl std::fmt::Display) -> Error {
+    Error::Model(format!("cannot encode the checkpoint: {e}"))
 }
 
 fn f32_bytes(v: &[f32]) -> Vec<u8> {
@@ -90,7 +98,7 @@ fn f32_bytes(v: &[f32]) -> Vec<u8> {
 }
 
 /// Saves a feature learner (weights and optimiser state).
-pub fn save_features(learner: &Learner<Mlp>, config: &Config, path: &Path) -> Result<(), String> {
+pub fn save_features(learner: &Learner<Mlp>, config: &Config, path: &Path) -> Result<(), Error> {
     let meta = meta_for(ObsKind::Features, MLP_ARCHITECTURE, config, &learner.state);
     let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = learner
         .net
@@ -108,33 +116,25 @@ pub fn save_features(learner: &Learner<Mlp>, config: &Config, path: &Path) -> Re
             TensorView::new(Dtype::F32, shape.clone(), bytes).map(|v| (n.clone(), v))
         })
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| e.to_string())?;
+        .map_err(encode)?;
     let mut info = HashMap::new();
     info.insert(
         "pbbot".to_string(),
-        serde_json::to_string(&meta).map_err(|e| e.to_string())?,
+        serde_json::to_string(&meta).map_err(encode)?,
     );
     info.insert("optimizer.steps".to_string(), steps.to_string());
-    let bytes = safetensors::serialize(views, Some(info)).map_err(|e| e.to_string())?;
+    let bytes = safetensors::serialize(views, Some(info)).map_err(encode)?;
     write(path, &bytes, &meta)
 }
 
 /// Saves a pixel learner's weights (burn's optimiser moments are not saved: a resumed run
 /// restarts them).
-pub fn save_pixels(
-    learner: &Learner<PixelNet>,
-    config: &Config,
-    path: &Path,
-) -> Result<(), String> {
+pub fn save_pixels(learner: &Learner<PixelNet>, config: &Config, path: &Path) -> Result<(), Error> {
     let meta = meta_for(ObsKind::Pixels, conv::ARCHITECTURE, config, &learner.state);
-    let json = serde_json::to_string(&meta).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string(&meta).map_err(encode)?;
     let mut store = SafetensorsStore::from_bytes(None).metadata("pbbot", json);
-    learner
-        .net
-        .module()
-        .save_into(&mut store)
-        .map_err(|e| e.to_string())?;
-    let bytes = store.get_bytes().map_err(|e| e.to_string())?;
+    learner.net.module().save_into(&mut store).map_err(encode)?;
+    let bytes = store.get_bytes().map_err(encode)?;
     write(path, &bytes, &meta)
 }
 
@@ -159,17 +159,26 @@ fn tensor_f32(st: &SafeTensors, name: &str, shape: &[usize]) -> Result<Vec<f32>,
 
 /// Loads a checkpoint written by [`save_features`] or [`save_pixels`], refusing other
 /// formats, versions, architectures and shapes with a one-line reason.
-pub fn load(path: &Path) -> Result<Loaded, String> {
+pub fn load(path: &Path) -> Result<Loaded, Error> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read model file {name}: {e}"))?;
-    let corrupt = |m: String| format!("model file {name} is corrupt or not a pbbot A3C model: {m}");
+    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+        path: name.clone(),
+        source,
+    })?;
+    let corrupt = |reason: String| Error::Corrupt {
+        path: name.clone(),
+        reason,
+    };
     let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| corrupt(e.to_string()))?;
     let info = header.metadata().clone().unwrap_or_default();
     let raw = info
         .get("pbbot")
         .ok_or_else(|| corrupt("no pbbot metadata".into()))?;
     let meta: Meta = serde_json::from_str(raw).map_err(|e| corrupt(format!("metadata: {e}")))?;
-    let mismatch = |m: String| format!("model file {name} does not match this build: {m}");
+    let mismatch = |reason: String| Error::Mismatch {
+        path: name.clone(),
+        reason,
+    };
     if meta.format != FORMAT || meta.version != VERSION {
         return Err(mismatch(format!(
             "format {} v{} (expected {FORMAT} v{VERSION})",
@@ -198,8 +207,8 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
             for (layer, shape, _) in template.layers() {
                 params.extend(tensor_f32(&st, layer, &shape).map_err(corrupt)?);
             }
-            let net =
-                Mlp::from_params(meta.input_len, meta.config.hidden, params).map_err(corrupt)?;
+            let net = Mlp::from_params(meta.input_len, meta.config.hidden, params)
+                .map_err(|e| corrupt(e.to_string()))?;
             let mut optimizer = net.optimizer(&meta.config);
             let n = net.params().len();
             let square = tensor_f32(&st, "optimizer.square", &[n]).map_err(corrupt)?;

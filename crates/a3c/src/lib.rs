@@ -23,6 +23,52 @@ pub mod train;
 
 use serde::{Deserialize, Serialize};
 
+/// What can go wrong in this crate; every message is one line.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A hyper-parameter out of range; the message names its flag.
+    #[error("{0}")]
+    Config(String),
+    /// A model file that cannot be read.
+    #[error("cannot read model file {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A model file (or its sidecar) that cannot be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Not a pbbot A3C model, or a damaged one.
+    #[error("model file {path} is corrupt or not a pbbot A3C model: {reason}")]
+    Corrupt {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A pbbot A3C model that this build cannot use.
+    #[error("model file {path} does not match this build: {reason}")]
+    Mismatch {
+        /// The file.
+        path: String,
+        /// What differs.
+        reason: String,
+    },
+    /// Weights that do not fit the network, or a checkpoint that cannot be encoded.
+    #[error("{0}")]
+    Model(String),
+    /// A training hook (a caller's checkpoint writer) failed.
+    #[error("{0}")]
+    Hook(String),
+}
+
 /// Number of actions (idle, flap).
 pub const ACTIONS: usize = flappy::Action::COUNT;
 
@@ -125,7 +171,11 @@ impl Default for Config {
 
 impl Config {
     /// Checks every field; the message names the flag.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
+        self.check().map_err(Error::Config)
+    }
+
+    fn check(&self) -> Result<(), String> {
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

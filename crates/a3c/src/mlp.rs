@@ -98,16 +98,16 @@ impl Mlp {
     }
 
     /// Rebuilds a network from its flat weights (as [`Mlp::params`] returns them).
-    pub fn from_params(input: usize, hidden: usize, params: Vec<f32>) -> Result<Mlp, String> {
+    pub fn from_params(input: usize, hidden: usize, params: Vec<f32>) -> Result<Mlp, crate::Error> {
         let want = layout(input, hidden).len;
         if params.len() != want {
-            return Err(format!(
+            return Err(crate::Error::Model(format!(
                 "{} weights for a {input}→{hidden}→{hidden}→{OUT} MLP, which has {want}",
                 params.len()
-            ));
+            )));
         }
         if params.iter().any(|p| !p.is_finite()) {
-            return Err("non-finite weights".into());
+            return Err(crate::Error::Model("non-finite weights".into()));
         }
         Ok(Mlp {
             input,

@@ -142,7 +142,7 @@ pub trait Hooks<N: Network> {
     /// Every `log_every` frames.
     fn row(&mut self, _point: &CurvePoint) {}
     /// Every `checkpoint_every` frames and at the end; an error stops training.
-    fn checkpoint(&mut self, _learner: &Learner<N>) -> Result<(), String> {
+    fn checkpoint(&mut self, _learner: &Learner<N>) -> Result<(), crate::Error> {
         Ok(())
     }
 }
@@ -379,7 +379,7 @@ pub fn train<N: Network>(
     config: &Config,
     schedule: Schedule,
     hooks: &mut dyn Hooks<N>,
-) -> Result<Learner<N>, String> {
+) -> Result<Learner<N>, crate::Error> {
     config.validate()?;
     let workers = config.worker_count();
     let start_frames = learner.state.frames;

@@ -221,7 +221,7 @@ fn invalid_settings_are_refused_by_name() {
             "--initial-flap-prob",
         ),
     ] {
-        let e = config.validate().unwrap_err();
+        let e = config.validate().unwrap_err().to_string();
         assert!(e.contains(flag), "{e}");
     }
 }
@@ -248,7 +248,7 @@ fn feature_checkpoint_round_trips_weights_optimizer_and_counters() {
     let bytes = std::fs::read(&path).unwrap();
     let cut = dir.join("cut.safetensors");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    let e = checkpoint::load(&cut).err().unwrap();
+    let e = checkpoint::load(&cut).err().unwrap().to_string();
     assert!(e.contains("corrupt"), "{e}");
     let junk = dir.join("junk.safetensors");
     std::fs::write(&junk, b"not a model").unwrap();
@@ -282,7 +282,8 @@ fn feature_checkpoint_round_trips_weights_optimizer_and_counters() {
     std::fs::write(&path, transposed).unwrap();
     let e = checkpoint::load(&path)
         .err()
-        .expect("a transposed tensor must not load");
+        .expect("a transposed tensor must not load")
+        .to_string();
     assert!(e.contains("fc1.weight"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -607,7 +607,8 @@ fn ensure_a3c(settings: &Settings, out: &Path, reporter: &dyn Reporter) -> Resul
         &config,
         schedule,
         &mut hooks,
-    )?;
+    )
+    .map_err(|e| e.to_string())?;
     Ok(path)
 }
 
@@ -624,7 +625,7 @@ impl a3c::train::Hooks<a3c::mlp::Mlp> for CurveHooks {
         self.csv.push('\n');
         let _ = prior::atomic_write(&self.csv_path, self.csv.as_bytes());
     }
-    fn checkpoint(&mut self, l: &a3c::train::Learner<a3c::mlp::Mlp>) -> Result<(), String> {
+    fn checkpoint(&mut self, l: &a3c::train::Learner<a3c::mlp::Mlp>) -> Result<(), a3c::Error> {
         a3c::checkpoint::save_features(l, &self.config, &self.out)
     }
 }
@@ -661,7 +662,7 @@ pub fn run(
     let players = Players {
         rules: settings.rules(),
         cnn: Some(prior::CnnPrior::load(&settings.prior).map_err(|e| e.to_string())?),
-        a3c: Some(a3c::agent::Policy::load(&a3c_path)?),
+        a3c: Some(a3c::agent::Policy::load(&a3c_path).map_err(|e| e.to_string())?),
     };
     let all = grid(&settings);
     let shard_field = (shard.count > 1).then_some(shard);

@@ -239,8 +239,7 @@ impl AgentArgs {
             return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
         }
         if name == "a3c" {
-            let policy =
-                a3c::agent::Policy::load(&shipped(&self.model)).map_err(anyhow::Error::msg)?;
+            let policy = a3c::agent::Policy::load(&shipped(&self.model))?;
             let sample = self.sample;
             return Ok(Box::new(move || policy.agent(sample)));
         }

@@ -22,7 +22,7 @@ struct Watcher<N: Network> {
     csv_path: PathBuf,
     out: PathBuf,
     config: Config,
-    save: fn(&Learner<N>, &Config, &Path) -> Result<(), String>,
+    save: fn(&Learner<N>, &Config, &Path) -> Result<(), a3c::Error>,
 }
 
 impl<N: Network> Hooks<N> for Watcher<N> {
@@ -50,7 +50,7 @@ impl<N: Network> Hooks<N> for Watcher<N> {
             ));
         }
     }
-    fn checkpoint(&mut self, learner: &Learner<N>) -> Result<(), String> {
+    fn checkpoint(&mut self, learner: &Learner<N>) -> Result<(), a3c::Error> {
         (self.save)(learner, &self.config, &self.out)
     }
 }
@@ -74,7 +74,7 @@ fn train_with<N: Network>(
     a: &TrainA3cArgs,
     rules: &Rules,
     learner: Learner<N>,
-    save: fn(&Learner<N>, &Config, &Path) -> Result<(), String>,
+    save: fn(&Learner<N>, &Config, &Path) -> Result<(), a3c::Error>,
 ) -> Result<TrainState> {
     let csv_path = a
         .curve
@@ -107,15 +107,14 @@ fn train_with<N: Network>(
         log_every: a.log_every,
         checkpoint_every: a.checkpoint_every,
     };
-    let learner =
-        train(learner, rules, &a.config, schedule, &mut watcher).map_err(anyhow::Error::msg)?;
+    let learner = train(learner, rules, &a.config, schedule, &mut watcher)?;
     watcher.bar.finish_and_clear();
     println!("curve in {}", watcher.csv_path.display());
     Ok(learner.state)
 }
 
 pub(crate) fn run(a: TrainA3cArgs) -> Result<()> {
-    a.config.validate().map_err(anyhow::Error::msg)?;
+    a.config.validate()?;
     if a.log_every == 0 || a.checkpoint_every == 0 {
         bail!("--log-every and --checkpoint-every must be at least 1");
     }
@@ -125,7 +124,7 @@ pub(crate) fn run(a: TrainA3cArgs) -> Result<()> {
         None => base,
     };
     let loaded = if a.resume && a.out.exists() {
-        let loaded = checkpoint::load(&a.out).map_err(anyhow::Error::msg)?;
+        let loaded = checkpoint::load(&a.out)?;
         let meta = loaded.meta();
         if meta.obs != a.config.obs || meta.config.hidden != a.config.hidden {
             bail!(
