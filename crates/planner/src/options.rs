@@ -131,8 +131,8 @@ pub struct Options {
     /// changed shortly before it crashed) instead of drawing a new θ; 0 = none (the paper).
     pub refine: f64,
     /// Fraction of sampled plans handed to the world's closed-loop pilot
-    /// ([`Simulator::pilot`](crate::Simulator::pilot)) after a prefix of 1 + U{0..=prefix} actions ~ Categorical(θ); the rest stay open-loop (every
-    /// action sampled, the paper). A piloted plan answers "this start, then sensible play",
+    /// ([`Simulator::pilot`](crate::Simulator::pilot)) after a prefix of 1 + U{0..=prefix}
+    /// actions ~ Categorical(θ); the rest stay open-loop (every action sampled, the paper). A piloted plan answers "this start, then sensible play",
     /// which noise does not fool and which survives where blind sequences rarely do; the
     /// open-loop ones still find the odd manoeuvre the pilot would not fly. 0 = none.
     pub pilot: f64,
