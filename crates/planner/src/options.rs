@@ -132,9 +132,10 @@ pub struct Options {
     pub refine: f64,
     /// Fraction of sampled plans handed to the world's closed-loop pilot
     /// ([`Simulator::pilot`](crate::Simulator::pilot)) after a prefix of 1 + U{0..=prefix}
-    /// actions ~ Categorical(θ); the rest stay open-loop (every action sampled, the paper). A piloted plan answers "this start, then sensible play",
-    /// which noise does not fool and which survives where blind sequences rarely do; the
-    /// open-loop ones still find the odd manoeuvre the pilot would not fly. 0 = none.
+    /// actions ~ Categorical(θ); the rest stay open-loop (every action sampled, the paper).
+    /// A piloted plan answers "this start, then sensible play", which noise does not fool and
+    /// which survives where blind sequences rarely do; the open-loop ones still find the odd
+    /// manoeuvre the pilot would not fly. 0 = none.
     pub pilot: f64,
     /// Longest sampled prefix (after the first action) of a piloted plan.
     pub prefix: usize,
