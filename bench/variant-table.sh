@@ -4,8 +4,9 @@
 # frames apart (5.4 default pipes each): 100 pipes there. Resumable: one JSON file per game
 # under results/variants/<preset>-n<N>-cap<cap>/, kept once written.
 # Usage: bash bench/variant-table.sh [PRESET ...]   (default: path-flap thrust slow-wide)
-# Environment: GAMES (20), SAMPLES (1024), PBBOT (target/release/pbbot); WORKERS=n WORKER=i
-# plays only games k with k mod n = i, so n copies share the cores.
+# Environment: GAMES (20), SAMPLES (1024), PBBOT (target/release/pbbot); EPS=ms plays the
+# wall-clock budget instead (rows <preset>-eps<ms>-cap<cap>; give each game a core);
+# WORKERS=n WORKER=i plays only games k with k mod n = i, so n copies share the cores.
 # `python3 bench/long_games.py results/variants` prints the table.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,13 +18,17 @@ presets=("$@")
 for preset in "${presets[@]}"; do
   cap=1000
   [ "$preset" = slow-wide ] && cap=100
-  dir=results/variants/$preset-n$samples-cap$cap
+  if [ -n "${EPS:-}" ]; then
+    budget=(--budget-ms "$EPS") dir=results/variants/$preset-eps$EPS-cap$cap
+  else
+    budget=(--budget-samples "$samples") dir=results/variants/$preset-n$samples-cap$cap
+  fi
   mkdir -p "$dir"
   for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
     file=$dir/game-$k.json
     [ -s "$file" ] && continue
     echo "== $preset game $k"
-    "$bin" eval --preset "$preset" --agent pb-uniform --budget-samples "$samples" --games 1 \
+    "$bin" eval --preset "$preset" --agent pb-uniform "${budget[@]}" --games 1 \
       --first-game "$k" --seed 0 --max-score "$cap" --threads 1 --json --out "$file" >/dev/null
   done
 done
