@@ -5,6 +5,7 @@
 //! * [`Env`] is a Gymnasium-style environment: [`Env::reset`] with a seed, [`Env::step`] with an
 //!   [`Action`], returning a [`Step`] (observation, reward, terminated, truncated, info).
 //! * [`render`] draws 80×80 grayscale frames (the CNN's input) and RGB frames for people.
+//! * [`message`] reads the agent protocol's observation of any Flappy-like game.
 //! * [`agents`] has the simple agents, and [`arena`] plays many seeded games in parallel with
 //!   results identical to a serial run.
 //!
@@ -23,6 +24,7 @@
 pub mod agents;
 pub mod arena;
 mod game;
+pub mod message;
 pub mod render;
 mod rules;
 

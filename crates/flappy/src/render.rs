@@ -2,7 +2,7 @@
 //! φ preprocessing, without rendering a big image first), a 288×512 RGB frame for people, and
 //! the 4-frame stacker that forms the CNN's input.
 
-use crate::game::Env;
+use crate::game::{Env, Observation};
 
 /// Side of the square grayscale frame.
 pub const SIDE: usize = 80;
@@ -70,6 +70,38 @@ pub fn render80(env: &Env, out: &mut Frame80) {
     if let (Some(cols), Some(rows)) = (
         span(r.bird_x, r.bird_x + r.bird_width, sx, SIDE),
         span(y, y + r.bird_height, sy, SIDE),
+    ) {
+        fill(out, SIDE, cols, rows, GRAY_BIRD);
+    }
+}
+
+/// Draws what a player sees, `obs`, as an 80×80 grayscale frame into `out`: the frame
+/// [`render80`] draws from the hidden state, for bots that only get positions (the Python
+/// package, other games). Pipes run from the gap to the screen's edge, as in every replica.
+pub fn render80_view(obs: &Observation, out: &mut Frame80) {
+    let sx = SIDE as f64 / obs.screen_width;
+    let sy = SIDE as f64 / obs.screen_height;
+    out.fill(GRAY_SKY);
+    for pipe in obs.pipes() {
+        let Some(cols) = span(pipe.x, pipe.x + pipe.width, sx, SIDE) else {
+            continue;
+        };
+        for (top, bottom) in [
+            (f64::NEG_INFINITY, pipe.gap_top),
+            (pipe.gap_bottom, f64::INFINITY),
+        ] {
+            if let Some(rows) = span(top, bottom, sy, SIDE) {
+                fill(out, SIDE, cols, rows, GRAY_PIPE);
+            }
+        }
+    }
+    if let Some(rows) = span(obs.ground_y, obs.screen_height, sy, SIDE) {
+        fill(out, SIDE, (0, SIDE), rows, GRAY_GROUND);
+    }
+    let bird = obs.bird;
+    if let (Some(cols), Some(rows)) = (
+        span(bird.x, bird.x + bird.w, sx, SIDE),
+        span(bird.y, bird.y + bird.h, sy, SIDE),
     ) {
         fill(out, SIDE, cols, rows, GRAY_BIRD);
     }

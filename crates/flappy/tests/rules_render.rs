@@ -213,3 +213,23 @@ fn stack_is_oldest_to_newest() {
         );
     }
 }
+
+#[test]
+fn a_frame_drawn_from_positions_equals_the_frame_drawn_from_the_state() {
+    use flappy::render::{Frame80, render80, render80_view};
+    for preset in Preset::ALL {
+        let mut env = Env::new(preset.rules(), Limits::default());
+        let (mut obs, _) = env.reset(3);
+        let (mut from_state, mut from_view): (Frame80, Frame80) = ([0; 6400], [0; 6400]);
+        for frame in 0..400 {
+            render80(&env, &mut from_state);
+            render80_view(&obs, &mut from_view);
+            assert!(from_state == from_view, "{preset:?}, frame {frame}");
+            let step = env.step(flappy::agents::hover(&obs));
+            if step.terminated {
+                break;
+            }
+            obs = step.obs;
+        }
+    }
+}

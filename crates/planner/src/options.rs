@@ -246,3 +246,10 @@ pub enum Budget {
     /// Draw exactly this many plans (deterministic for a given seed).
     Samples(u64),
 }
+
+impl Budget {
+    /// Longest ε a decision may think (a minute; the paper's are 1.5–40 ms).
+    pub const MAX_MILLIS: f64 = 60_000.0;
+    /// Most plans a decision may sample.
+    pub const MAX_SAMPLES: u64 = 10_000_000;
+}

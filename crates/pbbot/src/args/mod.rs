@@ -25,10 +25,10 @@ pub(crate) const DEFAULT_PRIOR: &str = "models/prior-default.safetensors";
 /// The shipped A3C model, relative to the repository root.
 pub(crate) const DEFAULT_A3C: &str = "models/a3c-features.safetensors";
 
-/// Longest ε a decision may think (a minute; the paper's are 1.5–40 ms).
-pub(crate) const MAX_BUDGET_MS: f64 = 60_000.0;
+/// Longest ε a decision may think.
+pub(crate) const MAX_BUDGET_MS: f64 = planner::Budget::MAX_MILLIS;
 /// Most plans a decision may sample.
-pub(crate) const MAX_BUDGET_SAMPLES: u64 = 10_000_000;
+pub(crate) const MAX_BUDGET_SAMPLES: u64 = planner::Budget::MAX_SAMPLES;
 /// Most games one command may play.
 pub(crate) const MAX_GAMES: u64 = 1_000_000;
 /// Most worker threads (`--threads`).
