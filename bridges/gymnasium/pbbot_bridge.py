@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
-"""Drive a Gymnasium Flappy Bird environment with pbbot through the agent protocol.
+"""Drive a Gymnasium Flappy Bird environment with pbbot, in-process or over the agent protocol.
 
 The adapter only translates what the game shows (positions) into protocol observations; it
 passes no physics constant. pbbot fits gravity, the flap and the pipes online.
 
-    python pbbot_bridge.py --pbbot ../../target/release/pbbot --games 20 --budget-ms 1.5
+    python pbbot_bridge.py --in-process --games 20 --budget-ms 1.5      # pip install ./crates/python
+    python pbbot_bridge.py --pbbot ../../target/release/pbbot --games 20  # pbbot serve --stdio
 """
 import argparse
 import json
@@ -28,7 +29,7 @@ GROUND_Y = SCREEN_H * 0.79
 
 
 def observation(features):
-    """The 12 unnormalised features → a protocol observation (velocity and rotation unused)."""
+    """The 12 unnormalised features → a protocol observation dict (velocity and rotation unused)."""
     pipes = []
     for i in range(3):
         x, top, bottom = features[3 * i : 3 * i + 3]
@@ -37,7 +38,6 @@ def observation(features):
             continue
         pipes.append({"x": float(x), "gap_top": float(top), "gap_bottom": float(bottom), "width": PIPE_W})
     return {
-        "type": "obs",
         "bird": {"x": BIRD_X, "y": float(features[9]), "w": BIRD_W, "h": BIRD_H},
         "pipes": pipes,
         "ground_y": GROUND_Y,
@@ -45,8 +45,8 @@ def observation(features):
     }
 
 
-class Bot:
-    """A `pbbot serve --stdio` child process."""
+class ProtocolBot:
+    """A `pbbot serve --stdio` child process (the JSON-lines protocol any language can speak)."""
 
     def __init__(self, command):
         self.proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -65,28 +65,79 @@ class Bot:
             raise RuntimeError(reply["message"])
         return reply
 
+    def reset(self, seed):
+        self.ask({"type": "reset", "seed": seed})
+
+    def act(self, obs):
+        return self.ask({"type": "obs", **obs})["action"]
+
+    def end(self, score):
+        self.ask({"type": "end", "score": score})
+
     def close(self):
         self.proc.stdin.close()
         self.proc.wait(timeout=30)
 
 
+class InProcessBot:
+    """`pbbot.Bot` in this process (the Python package: `pip install ./crates/python`)."""
+
+    def __init__(self, **kwargs):
+        import pbbot
+
+        self.bot = pbbot.Bot(**kwargs)
+
+    def reset(self, seed):
+        self.bot.reset(seed)
+
+    def act(self, obs):
+        return self.bot.act(obs)
+
+    def end(self, score):
+        self.bot.game_over()
+
+    def close(self):
+        pass
+
+
 def play(bot, env, seed, max_score):
     features, _ = env.reset(seed=seed)
-    bot.ask({"type": "reset", "seed": seed})
+    bot.reset(seed)
     score = frames = 0
     while True:
-        action = bot.ask(observation(features))["action"]
+        action = bot.act(observation(features))
         features, _, terminated, truncated, info = env.step(action)
         frames += 1
         score = info.get("score", score)
         if terminated or truncated or (max_score and score >= max_score):
-            bot.ask({"type": "end", "score": int(score)})
+            bot.end(int(score))
             return {"seed": seed, "score": int(score), "frames": frames}
+
+
+def run(bot, games, seed=0, max_score=0, agent="pb-uniform", budget=""):
+    """Plays `games` games of FlappyBird-v0 (game k seeded `seed + k`); the summary dict."""
+    env = gymnasium.make("FlappyBird-v0", use_lidar=False, normalize_obs=False)
+    played = []
+    for k in range(games):
+        played.append(play(bot, env, seed + k, max_score))
+        print(f"game {k}: score {played[-1]['score']} in {played[-1]['frames']} frames", file=sys.stderr)
+    bot.close()
+    scores = [g["score"] for g in played]
+    return {
+        "env": "FlappyBird-v0 (flappy-bird-gymnasium)",
+        "agent": agent,
+        "budget": budget,
+        "games": played,
+        "mean_score": statistics.mean(scores),
+        "median_score": statistics.median(scores),
+        "max_score": max(scores),
+    }
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--pbbot", default="pbbot", help="path of the pbbot binary")
+    p.add_argument("--pbbot", default="pbbot", help="path of the pbbot binary (protocol mode)")
+    p.add_argument("--in-process", action="store_true", help="use the pbbot Python package instead of a child process")
     p.add_argument("--games", type=int, default=20)
     p.add_argument("--seed", type=int, default=0, help="game k uses seed + k")
     p.add_argument("--max-score", type=int, default=0, help="stop a game at this score (0: no cap)")
@@ -95,28 +146,22 @@ def main():
     p.add_argument("--agent", default="pb-uniform")
     p.add_argument("--out", help="write the JSON summary here too")
     a = p.parse_args()
-    command = [a.pbbot, "serve", "--stdio", "--agent", a.agent]
-    if a.budget_samples:
-        command += ["--budget-samples", str(a.budget_samples)]
-    elif a.budget_ms:
-        command += ["--budget-ms", str(a.budget_ms)]
-    env = gymnasium.make("FlappyBird-v0", use_lidar=False, normalize_obs=False)
-    bot = Bot(command)
-    games = []
-    for k in range(a.games):
-        games.append(play(bot, env, a.seed + k, a.max_score))
-        print(f"game {k}: score {games[-1]['score']} in {games[-1]['frames']} frames", file=sys.stderr)
-    bot.close()
-    scores = [g["score"] for g in games]
-    summary = {
-        "env": "FlappyBird-v0 (flappy-bird-gymnasium)",
-        "agent": a.agent,
-        "budget": f"{a.budget_ms}ms" if a.budget_ms and not a.budget_samples else f"N={a.budget_samples}",
-        "games": games,
-        "mean_score": statistics.mean(scores),
-        "median_score": statistics.median(scores),
-        "max_score": max(scores),
-    }
+    budget = f"{a.budget_ms}ms" if a.budget_ms and not a.budget_samples else f"N={a.budget_samples}"
+    if a.in_process:
+        kwargs = {"agent": a.agent}
+        if a.budget_samples:
+            kwargs["budget_samples"] = a.budget_samples
+        elif a.budget_ms:
+            kwargs["budget_ms"] = a.budget_ms
+        bot = InProcessBot(**kwargs)
+    else:
+        command = [a.pbbot, "serve", "--stdio", "--agent", a.agent]
+        if a.budget_samples:
+            command += ["--budget-samples", str(a.budget_samples)]
+        elif a.budget_ms:
+            command += ["--budget-ms", str(a.budget_ms)]
+        bot = ProtocolBot(command)
+    summary = run(bot, a.games, a.seed, a.max_score, a.agent, budget)
     text = json.dumps(summary, indent=2)
     if a.out:
         tmp = a.out + ".tmp"

@@ -371,6 +371,14 @@ impl Rules {
                 ),
                 (_, v) => v,
             };
+            let expected = &merged[&key];
+            if std::mem::discriminant(expected) != std::mem::discriminant(&value) {
+                return Err(parse_err(format!(
+                    "`{key}` must be of type {}, not {}",
+                    expected.type_str(),
+                    value.type_str()
+                )));
+            }
             merged.insert(key, value);
         }
         let rules: Rules = merged

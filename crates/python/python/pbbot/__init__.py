@@ -14,7 +14,7 @@ seeded Python game equals the CLI's frame for frame.
 from __future__ import annotations
 
 import json
-from typing import Any, Optional
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -92,8 +92,8 @@ class FlappyBirdEnv(_native.Game, gymnasium.Env):
         preset: str = "dqn",
         physics: Any = None,
         obs: str = "positions",
-        render_mode: Optional[str] = None,
-        max_score: Optional[int] = None,
+        render_mode: str | None = None,
+        max_score: int | None = None,
     ):
         # The native constructor (``__new__``) has read and checked every argument.
         self.obs_mode = obs
@@ -102,7 +102,7 @@ class FlappyBirdEnv(_native.Game, gymnasium.Env):
         self.action_space = spaces.Discrete(2)
         self._seeded = False
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         if seed is None and not self._seeded:
             # Never seeded: a run from Gymnasium's entropy-seeded generator.
@@ -128,8 +128,8 @@ class FlappyBirdVectorEnv(_native.VecGame, VectorEnv):
         preset: str = "dqn",
         physics: Any = None,
         obs: str = "features",
-        max_score: Optional[int] = None,
-        render_mode: Optional[str] = None,
+        max_score: int | None = None,
+        render_mode: str | None = None,
     ):
         self.num_envs = int(num_envs)
         self.obs_mode = obs
@@ -140,7 +140,7 @@ class FlappyBirdVectorEnv(_native.VecGame, VectorEnv):
         self.action_space = spaces.MultiDiscrete(np.full(self.num_envs, 2))
         self._seeded = False
 
-    def reset(self, *, seed: Any = None, options: Optional[dict] = None):
+    def reset(self, *, seed: Any = None, options: dict | None = None):
         first = seed[0] if isinstance(seed, (list, tuple)) and seed else seed
         super().reset(seed=first)
         if seed is None and not self._seeded:
@@ -176,7 +176,7 @@ class Bot(_native.NativeBot):
     tells it how a game ended. PB-CNN and pixel A3C draw their frames from the positions.
     """
 
-    def act(self, observation: Any, death_y: Optional[float] = None) -> int:
+    def act(self, observation: Any, death_y: float | None = None) -> int:
         """The action for ``observation``: a ``FlappyBirdEnv`` ``positions`` array or a protocol
         observation dict (``bird``, ``pipes``, ``ground_y``, ``screen``). ``death_y`` is the
         bird-bottom y at which the game kills, where that is not the drawn ground."""
@@ -190,7 +190,7 @@ class Bot(_native.NativeBot):
         return self._act_positions(array)
 
     @property
-    def last_decision(self) -> Optional[dict]:
+    def last_decision(self) -> dict | None:
         """The last decision: ``samples``, ``survivors``, ``horizon``, ``alpha_prior``, ``alpha``,
         ``fell_back``, ``decision_ms`` (the Rust decision), ``act_ms`` (all of ``act``) and the
         fitted ``physics`` (planners), or None before the first."""
