@@ -59,24 +59,28 @@ def vector_env(env_factory, num_envs, steps, actions):
 
 
 def act_overhead_us(decisions):
-    """Median of (wall time of ``Bot.act`` from Python) − (the Rust decision's own time), µs."""
+    """Medians, in µs, of (wall time of ``Bot.act`` from Python) − (the Rust agent's ``act``: the
+    boundary's cost) and of (the Rust agent's ``act``) − (its decision, Algorithm 1 alone: the
+    fit and the world set-up, the same in ``pbbot eval``)."""
     import pbbot
 
     env = pbbot.FlappyBirdEnv(obs="positions")
     bot = pbbot.Bot(budget_samples=32)
     obs, info = env.reset(seed=0)
     bot.reset(info["seed"])
-    overheads = []
+    boundary, outside_decision = [], []
     for _ in range(decisions):
         t = time.perf_counter_ns()
         action = bot.act(obs)
         wall = time.perf_counter_ns() - t
-        overheads.append(wall / 1e3 - bot.last_decision["decision_ms"] * 1e3)
+        d = bot.last_decision
+        boundary.append(wall / 1e3 - d["act_ms"] * 1e3)
+        outside_decision.append((d["act_ms"] - d["decision_ms"]) * 1e3)
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             obs, info = env.reset()
             bot.reset(info["seed"])
-    return statistics.median(overheads)
+    return statistics.median(boundary), statistics.median(outside_decision)
 
 
 def main():
@@ -115,7 +119,7 @@ def main():
         a.repeats,
         vector_env(lambda k: gymnasium.vector.SyncVectorEnv([fbg] * k), sync_envs, s(300), actions),
     )
-    r["bot_act_overhead_us"] = act_overhead_us(s(3_000))
+    r["bot_act_overhead_us"], r["bot_agent_outside_decision_us"] = act_overhead_us(s(3_000))
     r["ratio_env_vs_fbg"] = r["pbbot_env_steps_per_s"] / r["fbg_env_steps_per_s"]
     r["ratio_vector_1024_vs_fbg_sync"] = (
         r["pbbot_vector_1024_env_steps_per_s"] / r[f"fbg_sync_vector_{sync_envs}_env_steps_per_s"]
