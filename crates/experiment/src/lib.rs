@@ -20,8 +20,8 @@ use flappy::agents::Agent;
 use flappy::arena::play_game;
 use flappy::{Limits, Preset, Rules, game_seed};
 use indicatif::{ProgressBar, ProgressStyle};
-use planner::agent::{PbAgent, UniformPrior};
-use planner::{Budget, Mode, Options};
+
+use planner::{Budget, Mode};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -138,7 +138,7 @@ impl Stage {
     }
 }
 
-/// Which player.
+/// Which player of the grid (the paper's three; sorted, and written in shard files).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AgentKind {
@@ -157,6 +157,15 @@ impl AgentKind {
             AgentKind::PbCnn => "pb-cnn",
             AgentKind::PbUniform => "pb-uniform",
             AgentKind::A3c => "a3c",
+        }
+    }
+
+    /// The player in the agent vocabulary every caller shares.
+    pub fn kind(self) -> agents::AgentKind {
+        match self {
+            AgentKind::PbCnn => agents::AgentKind::PbCnn,
+            AgentKind::PbUniform => agents::AgentKind::PbUniform,
+            AgentKind::A3c => agents::AgentKind::A3c,
         }
     }
 }
@@ -433,13 +442,13 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), String> {
 /// What playing needs: the models, loaded once.
 struct Players {
     rules: Rules,
-    cnn: Option<prior::CnnPrior>,
-    a3c: Option<a3c::agent::Policy>,
+    models: agents::Models,
 }
 
 impl Players {
     fn agent(&self, cell: &Cell) -> Result<Box<dyn Agent>, String> {
-        let planner = || -> Result<(Options, Budget), String> {
+        let mut spec = agents::AgentSpec::new(cell.agent.kind());
+        if spec.kind.is_planner() {
             let mode = match cell.mode {
                 CellMode::Paper => Mode::Paper,
                 CellMode::Improved => Mode::Improved,
@@ -454,25 +463,9 @@ impl Players {
                     return Err(format!("{}: a planner needs a budget", cell.key()));
                 }
             };
-            Ok((Options::for_mode(mode), budget))
-        };
-        Ok(match cell.agent {
-            AgentKind::PbUniform => {
-                let (options, budget) = planner()?;
-                let prior = Box::new(UniformPrior { alpha0: 1.0 });
-                Box::new(PbAgent::new("pb-uniform", prior, options, budget))
-            }
-            AgentKind::PbCnn => {
-                let (options, budget) = planner()?;
-                let cnn = self.cnn.clone().ok_or("the CNN prior is not loaded")?;
-                Box::new(PbAgent::new("pb-cnn", Box::new(cnn), options, budget))
-            }
-            AgentKind::A3c => self
-                .a3c
-                .as_ref()
-                .ok_or("the A3C model is not loaded")?
-                .agent(false),
-        })
+            spec = spec.with_mode(mode).with_budget(budget);
+        }
+        spec.build(&self.models).map_err(|e| e.to_string())
     }
 }
 
@@ -661,8 +654,10 @@ pub fn run(
     write_json(&out.join("settings.json"), &settings)?;
     let players = Players {
         rules: settings.rules(),
-        cnn: Some(prior::CnnPrior::load(&settings.prior).map_err(|e| e.to_string())?),
-        a3c: Some(a3c::agent::Policy::load(&a3c_path).map_err(|e| e.to_string())?),
+        models: agents::Models {
+            cnn: Some(agents::load_prior(&settings.prior).map_err(|e| e.to_string())?),
+            a3c: Some(agents::load_a3c(&a3c_path).map_err(|e| e.to_string())?),
+        },
     };
     let all = grid(&settings);
     let shard_field = (shard.count > 1).then_some(shard);

@@ -237,7 +237,13 @@ fn a_frame_drawn_from_positions_equals_the_frame_drawn_from_the_state() {
 #[test]
 fn a_value_of_the_wrong_type_names_its_field() {
     let e = error_of("gravity = \"heavy\"");
-    assert!(e.contains("`gravity` must be of type float, not string"), "{e}");
+    assert!(
+        e.contains("`gravity` must be of type float, not string"),
+        "{e}"
+    );
     let e = error_of("ceiling = 3");
-    assert!(e.contains("`ceiling` must be of type string, not integer"), "{e}");
+    assert!(
+        e.contains("`ceiling` must be of type string, not integer"),
+        "{e}"
+    );
 }

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 /// Which variant of the algorithm to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Mode {
     /// Algorithm 1 as printed.
     Paper,

@@ -3,15 +3,17 @@
 
 use crate::ModelFileError;
 use crate::obs::read_positions;
+use agents::{AgentError, AgentKind, AgentSpec, Models};
 use flappy::agents::Agent;
 use flappy::message::ObservationMessage;
 use flappy::render::{FRAME_LEN, Frame80, FrameStack, render80_view};
 use flappy::{Action, Observation};
 use numpy::PyReadonlyArray1;
-use planner::agent::{PbAgent, UniformPrior};
-use planner::{Budget, Decision, Mode, Options};
+use planner::agent::PbAgent;
+use planner::{Budget, Decision};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use std::path::Path;
 use std::sync::{Arc, Mutex, PoisonError};
 
 /// What `Bot.last_decision` reports of a planner's decision.
@@ -82,6 +84,10 @@ pub(crate) struct NativeBot {
     name: String,
 }
 
+fn model_file_error(e: AgentError) -> PyErr {
+    ModelFileError::new_err(e.to_string())
+}
+
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     // A panic inside a decision is a bug that already raised; the state is still usable.
     m.lock().unwrap_or_else(PoisonError::into_inner)
@@ -110,24 +116,11 @@ fn budget_of(budget_ms: Option<f64>, budget_samples: Option<i64>) -> PyResult<Bu
     }
 }
 
-fn mode_of(mode: &str) -> PyResult<Mode> {
-    match mode {
-        "paper" => Ok(Mode::Paper),
-        "improved" => Ok(Mode::Improved),
-        other => Err(PyValueError::new_err(format!(
-            "mode must be \"paper\" or \"improved\", got {other:?}"
-        ))),
-    }
-}
-
-fn required_file(
-    path: Option<std::path::PathBuf>,
-    field: &str,
-    agent: &str,
-) -> PyResult<std::path::PathBuf> {
+/// The model file `agent` plays with, which the caller must name.
+fn required_file<'a>(path: Option<&'a Path>, field: &str, kind: AgentKind) -> PyResult<&'a Path> {
     path.ok_or_else(|| {
         PyValueError::new_err(format!(
-            "{field}: agent {agent:?} needs a model file (the repository ships models/{})",
+            "{field}: agent \"{kind}\" needs a model file (the repository ships models/{})",
             if field == "prior" {
                 "prior-default.safetensors"
             } else {
@@ -152,42 +145,50 @@ impl NativeBot {
         sample: bool,
         alpha0: f64,
     ) -> PyResult<NativeBot> {
-        let last: Arc<Mutex<Option<Summary>>> = Arc::default();
-        let planner = |prior: Box<dyn planner::agent::Prior>| -> PyResult<Player> {
-            let options = Options::for_mode(mode_of(mode)?);
-            let budget = budget_of(budget_ms, budget_samples)?;
-            let sink = Arc::clone(&last);
-            let agent = PbAgent::new(agent, prior, options, budget).with_sink(Box::new(
-                move |d: &Decision, _| *lock(&sink) = Some(Summary::of(d)),
-            ));
-            Ok(Player::Planner(Box::new(agent)))
-        };
-        let player = match agent {
-            "pb-uniform" => {
-                if !(alpha0.is_finite() && alpha0 > 0.0) {
-                    return Err(PyValueError::new_err(format!(
-                        "alpha0 must be a positive number, got {alpha0}"
-                    )));
-                }
-                planner(Box::new(UniformPrior { alpha0 }))?
+        let value_error =
+            |field: &str, e: AgentError| PyValueError::new_err(format!("{field}: {e}"));
+        let kind: AgentKind = agent.parse().map_err(|e| value_error("agent", e))?;
+        let mut models = Models::default();
+        match kind {
+            AgentKind::PbUniform => {}
+            AgentKind::PbCnn => {
+                let path = required_file(prior.as_deref(), "prior", kind)?;
+                models.cnn = Some(agents::load_prior(path).map_err(model_file_error)?);
             }
-            "pb-cnn" => {
-                let path = required_file(prior, "prior", agent)?;
-                let cnn = prior::CnnPrior::load(&path)
-                    .map_err(|e| ModelFileError::new_err(e.to_string()))?;
-                planner(Box::new(cnn))?
-            }
-            "a3c" => {
-                let path = required_file(model, "model", agent)?;
-                let policy = a3c::agent::Policy::load(&path)
-                    .map_err(|e| ModelFileError::new_err(e.to_string()))?;
-                Player::Other(policy.agent(sample))
+            AgentKind::A3c => {
+                let path = required_file(model.as_deref(), "model", kind)?;
+                models.a3c = Some(agents::load_a3c(path).map_err(model_file_error)?);
             }
             other => {
                 return Err(PyValueError::new_err(format!(
-                    "agent must be \"pb-uniform\", \"pb-cnn\" or \"a3c\", got {other:?}"
+                    "agent must be \"pb-uniform\", \"pb-cnn\" or \"a3c\", got \"{other}\""
                 )));
             }
+        }
+        if !(alpha0.is_finite() && alpha0 > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "alpha0 must be a positive number, got {alpha0}"
+            )));
+        }
+        let spec = AgentSpec {
+            alpha0,
+            sample,
+            ..AgentSpec::new(kind)
+                .with_mode(agents::parse_mode(mode).map_err(|e| value_error("mode", e))?)
+                .with_budget(budget_of(budget_ms, budget_samples)?)
+        };
+        let last: Arc<Mutex<Option<Summary>>> = Arc::default();
+        let player = if kind.is_planner() {
+            let sink = Arc::clone(&last);
+            let planner = spec
+                .planner(&models)
+                .map_err(|e| value_error("agent", e))?
+                .with_sink(Box::new(move |d: &Decision, _| {
+                    *lock(&sink) = Some(Summary::of(d))
+                }));
+            Player::Planner(Box::new(planner))
+        } else {
+            Player::Other(spec.build(&models).map_err(|e| value_error("agent", e))?)
         };
         Ok(NativeBot {
             play: Mutex::new(Play {

@@ -1,11 +1,12 @@
 //! One viewer session: a game played by a bot or a person, streamed frame by frame.
 
 use crate::humans::{self, HumanGame};
+use agents::{AgentError, AgentKind, AgentSpec, Models};
 use flappy::agents::Agent;
 use flappy::render::{FRAME_LEN, Frame80, FrameStack, render80};
 use flappy::{Action, Env, Limits, Observation, Preset, Rules, Step};
-use planner::agent::{PbAgent, UniformPrior};
-use planner::{Budget, Mode, Options};
+use planner::agent::PbAgent;
+use planner::{Budget, Mode};
 use serde_json::{Value, json};
 use std::collections::HashMap;
 use std::io::Write;
@@ -21,20 +22,18 @@ const FPS: f64 = 30.0;
 /// The models sessions can use, loaded once.
 #[derive(Clone, Default)]
 pub struct Players {
-    /// PB-CNN's prior, if it loaded.
-    pub cnn: Option<prior::CnnPrior>,
-    /// The A3C policy, if it loaded.
-    pub a3c: Option<a3c::agent::Policy>,
+    /// The networks that loaded (a missing one removes its agent from the menu).
+    pub models: Models,
 }
 
 impl Players {
     /// Agent names that can be chosen.
     pub fn available(&self) -> Vec<&'static str> {
         let mut v = vec!["pb-uniform"];
-        if self.cnn.is_some() {
+        if self.models.cnn.is_some() {
             v.insert(0, "pb-cnn");
         }
-        if self.a3c.is_some() {
+        if self.models.a3c.is_some() {
             v.push("a3c");
         }
         v.push("human");
@@ -229,32 +228,21 @@ impl Session {
         let rules = Preset::from_name(preset)
             .map_err(|e| e.to_string())?
             .rules();
-        let options = Options::for_mode(spec.mode);
         let player = match spec.agent.as_str() {
-            "pb-uniform" => Player::Planner(Box::new(
-                PbAgent::new(
-                    "pb-uniform",
-                    Box::new(UniformPrior { alpha0: 1.0 }),
-                    options,
-                    spec.budget,
-                )
-                .with_plan_recording(PLANS_SHOWN),
-            )),
-            "pb-cnn" => {
-                let cnn = players.cnn.clone().ok_or("no CNN prior was loaded")?;
-                Player::Planner(Box::new(
-                    PbAgent::new("pb-cnn", Box::new(cnn), options, spec.budget)
-                        .with_plan_recording(PLANS_SHOWN),
-                ))
+            "human" => Player::Human,
+            name => {
+                let kind: AgentKind = name.parse().map_err(|e: AgentError| e.to_string())?;
+                let agent = AgentSpec::new(kind)
+                    .with_mode(spec.mode)
+                    .with_budget(spec.budget);
+                let models = &players.models;
+                if kind.is_planner() {
+                    let planner = agent.planner(models).map_err(|e| e.to_string())?;
+                    Player::Planner(Box::new(planner.with_plan_recording(PLANS_SHOWN)))
+                } else {
+                    Player::Other(agent.build(models).map_err(|e| e.to_string())?)
+                }
             }
-            "a3c" => Player::Other(
-                players
-                    .a3c
-                    .as_ref()
-                    .ok_or("no A3C model was loaded")?
-                    .agent(false),
-            ),
-            _ => Player::Human,
         };
         let mut env = Env::new(rules.clone(), Limits::default());
         let (obs, _) = env.reset(spec.seed);

@@ -2,18 +2,13 @@
 //! planner option, checked once before any game starts.
 
 use super::{DEFAULT_A3C, DEFAULT_PRIOR, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, check_count, shipped};
-use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
-use flappy::agents::{Agent, FlapEvery, Idle, RandomAgent};
-use planner::agent::{PbAgent, Prior, UniformPrior};
+use agents::{AgentKind, AgentSpec, Models};
+use anyhow::{Result, bail};
+use clap::Args;
+use flappy::agents::Agent;
+use planner::agent::PbAgent;
 use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, Mode, Options, UnseenPipes};
 use std::path::PathBuf;
-
-#[derive(Clone, Copy, ValueEnum)]
-pub(crate) enum ModeArg {
-    Paper,
-    Improved,
-}
 
 /// Which agent and, for PB agents, how it plans.
 #[derive(Args, Clone)]
@@ -32,7 +27,7 @@ pub(crate) struct AgentArgs {
     pub prior: PathBuf,
     /// Planner mode: `paper` is Algorithm 1 as printed; `improved` adds our changes.
     #[arg(long, value_enum, default_value = "improved")]
-    pub mode: ModeArg,
+    pub mode: Mode,
     /// ε: wall-clock budget per decision in milliseconds (the paper's mode) [default: 1.5].
     #[arg(long, conflicts_with = "budget_samples")]
     pub budget_ms: Option<f64>,
@@ -103,15 +98,9 @@ pub(crate) struct AgentArgs {
 }
 
 impl AgentArgs {
-    pub(crate) fn is_planner(&self) -> bool {
-        self.agent.starts_with("pb-")
-    }
-
-    pub(crate) fn mode(&self) -> Mode {
-        match self.mode {
-            ModeArg::Paper => Mode::Paper,
-            ModeArg::Improved => Mode::Improved,
-        }
+    /// The agent named by `--agent`.
+    pub(crate) fn kind(&self) -> Result<AgentKind> {
+        Ok(self.agent.parse()?)
     }
 
     pub(crate) fn budget(&self) -> Result<Budget> {
@@ -132,15 +121,8 @@ impl AgentArgs {
         })
     }
 
-    pub(crate) fn budget_label(&self) -> Result<String> {
-        Ok(match self.budget()? {
-            Budget::Millis(ms) => format!("{ms}ms"),
-            Budget::Samples(n) => format!("N={n}"),
-        })
-    }
-
     pub(crate) fn options(&self) -> Result<Options> {
-        let mut o = Options::for_mode(self.mode());
+        let mut o = Options::for_mode(self.mode);
         if let Some(c) = self.horizon {
             o.initial_horizon = c;
         }
@@ -215,76 +197,63 @@ impl AgentArgs {
         Ok(o)
     }
 
-    /// A factory of fresh agents (one per game), validating every flag up front.
-    pub(crate) fn factory(&self) -> Result<Box<dyn Fn() -> Box<dyn Agent> + Sync>> {
-        let name = self.agent.clone();
-        if let Some(rest) = name.strip_prefix("flap-every-") {
-            let n: u64 =
-                rest.parse().ok().filter(|n| *n >= 1).with_context(|| {
-                    format!("bad agent `{name}`: expected flap-every-N with N ≥ 1")
-                })?;
-            return Ok(Box::new(move || Box::new(FlapEvery::new(n))));
+    /// The agent these flags describe, every flag checked.
+    pub(crate) fn spec(&self) -> Result<AgentSpec> {
+        let kind = self.kind()?;
+        if !(self.alpha0.is_finite() && self.alpha0 > 0.0) {
+            bail!("--alpha0 must be a positive number, got {}", self.alpha0);
         }
-        if name == "random" || name.starts_with("random:") {
-            let p = match name.strip_prefix("random:") {
-                Some(p) => p
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|p| (0.0..=1.0).contains(p))
-                    .with_context(|| {
-                        format!("bad agent `{name}`: expected random:P with 0 ≤ P ≤ 1")
-                    })?,
-                None => 0.1,
-            };
-            return Ok(Box::new(move || Box::new(RandomAgent::new(p))));
-        }
-        if name == "a3c" {
-            let policy = a3c::agent::Policy::load(&shipped(&self.model))?;
-            let sample = self.sample;
-            return Ok(Box::new(move || policy.agent(sample)));
-        }
-        if let Some(make) = self.pb_maker()? {
-            return Ok(Box::new(move || Box::new(make()) as Box<dyn Agent>));
-        }
-        match name.as_str() {
-            "idle" => Ok(Box::new(|| Box::new(Idle))),
-            other => bail!(
-                "unknown agent `{other}` (expected idle, random[:P], flap-every-N, pb-uniform, pb-cnn, a3c)"
-            ),
-        }
+        Ok(AgentSpec {
+            kind,
+            options: self.options()?,
+            budget: self.budget()?,
+            alpha0: self.alpha0,
+            sample: self.sample,
+        })
     }
 
-    /// A factory of PB agents for `pb-uniform` / `pb-cnn` (None for other agents). The CNN is
-    /// loaded once here, so a bad model file fails before any game starts.
+    /// The networks the agent plays with, loaded once here so a bad model file fails before
+    /// any game starts.
+    fn models(&self, kind: AgentKind) -> Result<Models> {
+        Ok(Models::for_agent(
+            kind,
+            &shipped(&self.prior),
+            &shipped(&self.model),
+        )?)
+    }
+
+    /// A factory of fresh agents (one per game), validating every flag up front.
+    pub(crate) fn factory(&self) -> Result<Box<dyn Fn() -> Box<dyn Agent> + Sync>> {
+        let spec = self.spec()?;
+        let models = self.models(spec.kind)?;
+        spec.build(&models)?;
+        Ok(Box::new(move || {
+            spec.build(&models)
+                .expect("the same spec and models built an agent above")
+        }))
+    }
+
+    /// A factory of PB agents for `pb-uniform` / `pb-cnn` (None for other agents).
     pub(crate) fn pb_maker(&self) -> Result<Option<Box<dyn Fn() -> PbAgent + Sync>>> {
-        let prior: Box<dyn Fn() -> Box<dyn Prior> + Sync> = match self.agent.as_str() {
-            "pb-uniform" => {
-                let alpha0 = self.alpha0;
-                if !(alpha0.is_finite() && alpha0 > 0.0) {
-                    bail!("--alpha0 must be a positive number, got {alpha0}");
-                }
-                Box::new(move || Box::new(UniformPrior { alpha0 }))
-            }
-            "pb-cnn" => {
-                let cnn = prior::CnnPrior::load(&shipped(&self.prior))?;
-                Box::new(move || Box::new(cnn.clone()))
-            }
-            _ => return Ok(None),
-        };
-        let (opts, budget, name) = (self.options()?, self.budget()?, self.agent.clone());
+        let spec = self.spec()?;
+        if !spec.kind.is_planner() {
+            return Ok(None);
+        }
+        let models = self.models(spec.kind)?;
+        spec.planner(&models)?;
         Ok(Some(Box::new(move || {
-            PbAgent::new(&name, prior(), opts, budget)
+            spec.planner(&models)
+                .expect("the same spec and models built a planner above")
         })))
     }
 
     /// The mode and budget labels of a planner's results (None, None for other agents).
     pub(crate) fn labels(&self) -> Result<(Option<String>, Option<String>)> {
-        if self.is_planner() {
-            let mode = match self.mode {
-                ModeArg::Paper => "paper",
-                ModeArg::Improved => "improved",
-            };
-            Ok((Some(mode.to_string()), Some(self.budget_label()?)))
+        if self.kind()?.is_planner() {
+            Ok((
+                Some(agents::mode_name(self.mode).to_string()),
+                Some(agents::budget_label(self.budget()?)),
+            ))
         } else {
             Ok((None, None))
         }
@@ -293,7 +262,7 @@ impl AgentArgs {
 
 impl AgentArgs {
     /// Flags for `agent` with every other option at its default.
-    pub(crate) fn parse_agent(agent: &str, mode: ModeArg, budget_ms: f64) -> AgentArgs {
+    pub(crate) fn parse_agent(agent: &str, mode: Mode, budget_ms: f64) -> AgentArgs {
         AgentArgs {
             agent: agent.to_string(),
             prior: PathBuf::from(DEFAULT_PRIOR),

@@ -8,7 +8,7 @@ mod play;
 mod serve;
 mod watch;
 
-pub(crate) use agent::{AgentArgs, ModeArg};
+pub(crate) use agent::AgentArgs;
 pub(crate) use experiment::{ExperimentArgs, ExperimentCommand, MergeArgs, PaperArgs};
 pub(crate) use game::GameArgs;
 pub(crate) use learn::{CollectArgs, OptimizerArg, PriorArgs, TrainA3cArgs, TrainPriorArgs};

@@ -1,9 +1,10 @@
 //! `pbbot demo`: PB-CNN and PB-Uniform in both planner modes, a table, a chart and a GIF.
 
-use crate::args::{AgentArgs, DemoArgs, GameArgs, MAX_BUDGET_MS, ModeArg, check_count};
+use crate::args::{AgentArgs, DemoArgs, GameArgs, MAX_BUDGET_MS, check_count};
 use crate::games::play_logged;
 use crate::ui::print_table;
 use anyhow::{Result, bail};
+use planner::Mode;
 
 pub(crate) fn run(a: DemoArgs) -> Result<()> {
     if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0 && a.gif_seconds <= 600.0) {
@@ -29,11 +30,11 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
     let mut rows = Vec::new();
     let mut best: Option<(u32, u64, Vec<flappy::Action>, String)> = None;
     for (agent, mode) in [
-        ("random:0.1", ModeArg::Improved),
-        ("pb-uniform", ModeArg::Paper),
-        ("pb-cnn", ModeArg::Paper),
-        ("pb-uniform", ModeArg::Improved),
-        ("pb-cnn", ModeArg::Improved),
+        ("random:0.1", Mode::Improved),
+        ("pb-uniform", Mode::Paper),
+        ("pb-cnn", Mode::Paper),
+        ("pb-uniform", Mode::Improved),
+        ("pb-cnn", Mode::Improved),
     ] {
         let args = AgentArgs::parse_agent(agent, mode, a.budget_ms);
         let (summary, logs) = play_logged(&game, &args, a.games, 0)?;

@@ -27,7 +27,9 @@ pub(crate) fn run(a: WatchArgs) -> Result<()> {
             None
         }
     };
-    let players = viewer::session::Players { cnn, a3c };
+    let players = viewer::session::Players {
+        models: agents::Models { cnn, a3c },
+    };
     if !players.available().contains(&a.agent.as_str()) {
         bail!("agent `{}` is unavailable: its model did not load", a.agent);
     }
