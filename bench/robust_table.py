@@ -8,11 +8,8 @@ import os
 import re
 import sys
 
-out = sys.argv[1] if len(sys.argv) > 1 else "results/robust"
-what = sys.argv[2] if len(sys.argv) > 2 else "table"
 
-
-def fields_of(physics):
+def fields_of(physics, out):
     toml = os.path.join(out, physics + ".toml")
     if not os.path.exists(toml):
         return "none (dqn)"
@@ -32,23 +29,33 @@ def row(s, cap):
     )
 
 
-rows = []
-for f in sorted(glob.glob(os.path.join(out, "*-n*-cap*.json"))):
-    m = re.match(r"(.+)-n(\d+)-cap(\d+)\.json$", os.path.basename(f))
-    if not m or m.group(1).startswith("abl-") != (what == "ablation"):
-        continue
-    rows.append((m.group(1), int(m.group(2)), int(m.group(3)), json.load(open(f))))
 
-if what == "ablation":
-    print("| row | N | cap | mean ± 95% CI | median | games at the cap | crashes | ms/decision |")
-    print("|---|---|---|---|---|---|---|---|")
-    for name, n, cap, s in rows:
-        print(f"| {name[4:]} | {n} | {cap} | {row(s, cap)} |")
-else:
-    print(
-        "| physics | changed fields | N | cap | mean ± 95% CI | median | games at the cap "
-        "| crashes | ms/decision |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|")
-    for name, n, cap, s in sorted(rows, key=lambda r: (r[0], r[1], r[2])):
-        print(f"| {name} | {fields_of(name)} | {n} | {cap} | {row(s, cap)} |")
+def main():
+    out = sys.argv[1] if len(sys.argv) > 1 else "results/robust"
+    what = sys.argv[2] if len(sys.argv) > 2 else "table"
+
+
+    rows = []
+    for f in sorted(glob.glob(os.path.join(out, "*-n*-cap*.json"))):
+        m = re.match(r"(.+)-n(\d+)-cap(\d+)\.json$", os.path.basename(f))
+        if not m or m.group(1).startswith("abl-") != (what == "ablation"):
+            continue
+        rows.append((m.group(1), int(m.group(2)), int(m.group(3)), json.load(open(f))))
+
+    if what == "ablation":
+        print("| row | N | cap | mean ± 95% CI | median | games at the cap | crashes | ms/decision |")
+        print("|---|---|---|---|---|---|---|---|")
+        for name, n, cap, s in rows:
+            print(f"| {name[4:]} | {n} | {cap} | {row(s, cap)} |")
+    else:
+        print(
+            "| physics | changed fields | N | cap | mean ± 95% CI | median | games at the cap "
+            "| crashes | ms/decision |"
+        )
+        print("|---|---|---|---|---|---|---|---|---|")
+        for name, n, cap, s in sorted(rows, key=lambda r: (r[0], r[1], r[2])):
+            print(f"| {name} | {fields_of(name, out)} | {n} | {cap} | {row(s, cap)} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,6 +1,8 @@
 //! Charts as PNG and SVG with plotters. The PNG text is drawn with DejaVu Sans compiled into
 //! the binary, so rendering never depends on the fonts a machine has.
 
+use crate::Error;
+use crate::error::io_error;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -48,20 +50,20 @@ pub type Bar = (String, f64, f64);
 /// A vertical marker line: label, x.
 pub type Marker = (String, f64);
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("chart: {e:?}")
+fn err<E: std::fmt::Debug>(e: E) -> Error {
+    Error::Draw(format!("chart: {e:?}"))
 }
 
 /// Renders `draw` to `base.png` and `base.svg`; returns both paths.
 fn both(
     base: &Path,
-    draw: impl Fn(&DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
-    draw_svg: impl Fn(&DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
-) -> Result<Vec<PathBuf>, String> {
+    draw: impl Fn(&DrawingArea<BitMapBackend, Shift>) -> Result<(), Error>,
+    draw_svg: impl Fn(&DrawingArea<SVGBackend, Shift>) -> Result<(), Error>,
+) -> Result<Vec<PathBuf>, Error> {
     ensure_font();
     if let Some(dir) = base.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            .map_err(|e| io_error!("cannot create {}: {e}", dir.display()))?;
     }
     let png = base.with_extension("png");
     let svg = base.with_extension("svg");
@@ -80,8 +82,10 @@ fn both(
         draw_svg(&root)?;
         root.present().map_err(err)?;
     }
-    std::fs::rename(&tmp_png, &png).map_err(|e| format!("cannot write {}: {e}", png.display()))?;
-    std::fs::rename(&tmp_svg, &svg).map_err(|e| format!("cannot write {}: {e}", svg.display()))?;
+    std::fs::rename(&tmp_png, &png)
+        .map_err(|e| io_error!("cannot write {}: {e}", png.display()))?;
+    std::fs::rename(&tmp_svg, &svg)
+        .map_err(|e| io_error!("cannot write {}: {e}", svg.display()))?;
     Ok(vec![png, svg])
 }
 
@@ -89,7 +93,7 @@ fn both(
 fn legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     position: SeriesLabelPosition,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
@@ -112,7 +116,7 @@ fn lines_on<DB: DrawingBackend>(
     y_label: &str,
     series: &[Series],
     log_x: bool,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let tx = |x: f64| if log_x { x.max(1e-9).log10() } else { x };
     let xs: Vec<f64> = series
         .iter()
@@ -182,7 +186,7 @@ pub fn line_chart(
     y_label: &str,
     series: &[Series],
     log_x: bool,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, Error> {
     both(
         base,
         |r| lines_on(r, title, x_label, y_label, series, log_x),
@@ -195,7 +199,7 @@ fn bars_on<DB: DrawingBackend>(
     title: &str,
     y_label: &str,
     bars: &[Bar],
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let n = bars.len().max(1) as f64;
     // Head room for the legend above the tallest bar.
     let top = y_top(bars.iter().map(|b| b.1 + b.2)) * 1.6;
@@ -254,7 +258,7 @@ pub fn bar_chart(
     title: &str,
     y_label: &str,
     bars: &[Bar],
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, Error> {
     both(
         base,
         |r| bars_on(r, title, y_label, bars),
@@ -302,7 +306,7 @@ fn beta_on<DB: DrawingBackend>(
     title: &str,
     curves: &[(String, f64, f64)],
     markers: &[Marker],
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let x_max = 0.5;
     let grid: Vec<f64> = (1..500).map(|i| x_max * i as f64 / 500.0).collect();
     let dens: Vec<Vec<(f64, f64)>> = curves
@@ -359,7 +363,7 @@ pub fn beta_chart(
     title: &str,
     curves: &[(String, f64, f64)],
     markers: &[Marker],
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, Error> {
     both(
         base,
         |r| beta_on(r, title, curves, markers),

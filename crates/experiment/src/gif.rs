@@ -2,6 +2,8 @@
 //! is recorded as its action log and replayed here frame by frame: no frames are held while
 //! the bot plays, and a wall-clock-budget game can be drawn exactly as it happened.
 
+use crate::Error;
+use crate::error::{invalid, io_error};
 use flappy::render::{RgbImage, render_rgb};
 use flappy::{Action, Env, Limits, Rules};
 use planner::record::Trajectory;
@@ -73,7 +75,7 @@ pub fn write_replay(
     actions: &[Action],
     path: &Path,
     options: GifOptions,
-) -> Result<usize, String> {
+) -> Result<usize, Error> {
     write_replay_with(rules, seed, actions, path, options, None)
 }
 
@@ -85,9 +87,9 @@ pub fn write_replay_with(
     path: &Path,
     options: GifOptions,
     overlay: Option<Overlay>,
-) -> Result<usize, String> {
+) -> Result<usize, Error> {
     if options.every == 0 || options.downscale == 0 {
-        return Err("GIF frame step and downscale must be at least 1".into());
+        return Err(invalid!("GIF frame step and downscale must be at least 1"));
     }
     let mut env = Env::new(rules.clone(), Limits::default());
     env.reset(seed);
@@ -107,12 +109,12 @@ pub fn write_replay_with(
     let mut count = 0;
     {
         let mut encoder = gif::Encoder::new(&mut bytes, w as u16, h as u16, &[])
-            .map_err(|e| format!("GIF: {e}"))?;
+            .map_err(|e| Error::Draw(format!("GIF: {e}")))?;
         encoder
             .set_repeat(gif::Repeat::Infinite)
-            .map_err(|e| format!("GIF: {e}"))?;
+            .map_err(|e| Error::Draw(format!("GIF: {e}")))?;
         let delay = ((options.every as f64 * 100.0 / 30.0).round() as u16).max(2);
-        let mut add = |img: &flappy::render::RgbImage| -> Result<(), String> {
+        let mut add = |img: &flappy::render::RgbImage| -> Result<(), Error> {
             let mut small = Vec::with_capacity(w * h * 3);
             for y in 0..h {
                 for x in 0..w {
@@ -122,7 +124,9 @@ pub fn write_replay_with(
             }
             let mut frame = gif::Frame::from_rgb_speed(w as u16, h as u16, &small, 10);
             frame.delay = delay;
-            encoder.write_frame(&frame).map_err(|e| format!("GIF: {e}"))
+            encoder
+                .write_frame(&frame)
+                .map_err(|e| Error::Draw(format!("GIF: {e}")))
         };
         add(&first)?;
         count += 1;
@@ -138,6 +142,6 @@ pub fn write_replay_with(
         }
     }
     prior::atomic_write(path, &bytes)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        .map_err(|e| io_error!("cannot write {}: {e}", path.display()))?;
     Ok(count)
 }

@@ -1,7 +1,11 @@
 //! Tables, charts and `report.md`: the paper's claims beside our numbers.
 
+use crate::Error;
 use crate::charts::{self, Series};
-use crate::{SettingSummary, Settings, Stage};
+use crate::error::{invalid, io_error};
+use crate::grid::{Settings, Stage};
+use crate::run::read_stage;
+use crate::summary::{SettingSummary, summarise};
 use prior::figure2::{PAPER_CLIMB, PAPER_FALL, PAPER_HOVER_RATE};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -9,9 +13,9 @@ use std::path::{Path, PathBuf};
 /// The flappybird.io human average the paper quotes.
 pub const HUMAN_AVERAGE: f64 = 11.27;
 
-fn write(path: &Path, text: &str) -> Result<PathBuf, String> {
+fn write(path: &Path, text: &str) -> Result<PathBuf, Error> {
     prior::atomic_write(path, text.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        .map_err(|e| io_error!("cannot write {}: {e}", path.display()))?;
     Ok(path.to_path_buf())
 }
 
@@ -146,11 +150,11 @@ pub fn write_all(
     settings: &Settings,
     rows: &[SettingSummary],
     out: &Path,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, Error> {
     let mut written = Vec::new();
     let all: Vec<&SettingSummary> = rows.iter().collect();
     written.push(write(&out.join("summary.csv"), &csv_of(&all))?);
-    let json = serde_json::to_string_pretty(rows).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(rows).map_err(|e| invalid!("{e}"))?;
     written.push(write(&out.join("summary.json"), &json)?);
 
     let eps: Vec<&SettingSummary> = rows.iter().filter(|r| r.stage == Stage::Fig3a).collect();
@@ -246,7 +250,7 @@ pub fn write_all(
     )?);
 
     // Fig. 2: α on the climb and fall frames, θ* for our rules.
-    let mut cnn = prior::CnnPrior::load(&settings.prior).map_err(|e| e.to_string())?;
+    let mut cnn = agents::load_prior(&settings.prior)?;
     let rules = settings.rules();
     let hover = flappy::hover_flap_rate(&rules);
     let mut fig2 = Vec::new();
@@ -262,7 +266,7 @@ pub fn write_all(
     });
     written.push(write(
         &out.join("fig2.json"),
-        &serde_json::to_string_pretty(&fig2_json).map_err(|e| e.to_string())?,
+        &serde_json::to_string_pretty(&fig2_json).map_err(|e| invalid!("{e}"))?,
     )?);
     let curves: Vec<(String, f64, f64)> = fig2
         .iter()
@@ -436,4 +440,24 @@ fn report_text(
         );
     }
     r
+}
+
+/// Writes tables, charts and `report.md` from the complete stages in `out`. Returns the
+/// paths written.
+pub fn finish(settings: &Settings, out: &Path) -> Result<Vec<PathBuf>, Error> {
+    let mut summaries = Vec::new();
+    for stage in Stage::ALL {
+        let file = read_stage(out, stage)?
+            .ok_or_else(|| invalid!("{} has no {} stage", out.display(), stage.name()))?;
+        if file.shard.is_some() {
+            return Err(invalid!(
+                "{} holds shard {}/{} only: merge the shards first (pbbot experiment merge)",
+                out.display(),
+                file.shard.map_or(0, |s| s.index),
+                file.shard.map_or(1, |s| s.count)
+            ));
+        }
+        summaries.extend(summarise(&file.cells));
+    }
+    write_all(settings, &summaries, out)
 }

@@ -114,7 +114,9 @@ fn shards_merged_equal_the_unsharded_run_and_stages_are_skipped_until_settings_c
         .unwrap();
     }
     // A shard folder alone cannot be reported.
-    assert!(finish(&settings, &shards[0]).unwrap_err().contains("merge"));
+    let e = finish(&settings, &shards[0]).unwrap_err();
+    assert!(matches!(e, experiment::Error::Invalid(_)), "{e:?}");
+    assert!(e.to_string().contains("merge"));
     let merged = base.join("merged");
     merge(&shards, &merged).unwrap();
     let whole_again = base.join("whole2");
@@ -131,6 +133,7 @@ fn shards_merged_equal_the_unsharded_run_and_stages_are_skipped_until_settings_c
     assert!(
         merge(&shards[..2], &base.join("partial"))
             .unwrap_err()
+            .to_string()
             .contains("missing")
     );
 

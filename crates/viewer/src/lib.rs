@@ -16,8 +16,12 @@
 // Library code reports errors; the few `expect`s left state an invariant in their message.
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
+mod error;
 pub mod humans;
 pub mod session;
+
+pub use error::Error;
+use error::refused;
 
 use session::{Controls, Players, SessionSpec};
 use std::collections::HashMap;
@@ -183,7 +187,7 @@ impl Server {
             Ok(v) => v,
             Err(e) => {
                 self.log(&format!("malformed control message: {e}"));
-                return (400, error_json(&format!("not JSON: {e}")));
+                return (400, error_json(format!("not JSON: {e}")));
             }
         };
         let Some(id) = msg.get("session").and_then(|s| s.as_str()) else {
@@ -267,9 +271,9 @@ struct Request {
 /// Refuses requests from pages that are not ours: a `Host` that names this server by anything
 /// but an IP address or `localhost` on its port is DNS rebinding; an `Origin` other than the
 /// host asked is another site's page. Requests without `Origin` (curl, tests) pass.
-fn check_sender(request: &Request, bound: Option<std::net::SocketAddr>) -> Result<(), String> {
+fn check_sender(request: &Request, bound: Option<std::net::SocketAddr>) -> Result<(), Error> {
     let Some(host) = request.host.as_deref() else {
-        return Err("a Host header is required".into());
+        return Err(refused!("a Host header is required"));
     };
     let (name, port) = match host.rsplit_once(':') {
         Some((n, p)) if !n.ends_with(']') || host.starts_with('[') => (n, p.parse::<u16>().ok()),
@@ -280,14 +284,14 @@ fn check_sender(request: &Request, bound: Option<std::net::SocketAddr>) -> Resul
         || name.parse::<std::net::IpAddr>().is_ok())
         && bound.is_none_or(|b| port == Some(b.port()));
     if !is_ours {
-        return Err(format!("Host `{host}` is not this server"));
+        return Err(refused!("Host `{host}` is not this server"));
     }
     if let Some(origin) = request.origin.as_deref() {
         let same = origin
             .strip_prefix("http://")
             .is_some_and(|o| o.trim_end_matches('/').eq_ignore_ascii_case(host));
         if !same {
-            return Err(format!("requests from `{origin}` are not accepted"));
+            return Err(refused!("requests from `{origin}` are not accepted"));
         }
     }
     Ok(())
@@ -316,8 +320,8 @@ impl Read for Deadline<'_> {
     }
 }
 
-fn error_json(message: &str) -> String {
-    serde_json::json!({ "error": message }).to_string()
+fn error_json(message: impl std::fmt::Display) -> String {
+    serde_json::json!({ "error": message.to_string() }).to_string()
 }
 
 fn respond(stream: &mut TcpStream, code: u16, kind: &str, body: &str) -> std::io::Result<()> {
@@ -373,7 +377,7 @@ pub fn parse_query(q: &str) -> HashMap<String, String> {
         .collect()
 }
 
-fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
+fn read_request(stream: &mut TcpStream) -> Result<Request, Error> {
     let mut reader = BufReader::new(Deadline {
         stream,
         until: std::time::Instant::now() + HEAD_DEADLINE,
@@ -382,32 +386,32 @@ fn read_request(stream: &mut TcpStream) -> Result<Request, String> {
 }
 
 /// Parses one request (head and body) from `reader`.
-fn parse_request(reader: &mut impl BufRead) -> Result<Request, String> {
+fn parse_request(reader: &mut impl BufRead) -> Result<Request, Error> {
     let mut head = Vec::new();
     loop {
         let mut line = Vec::new();
         let n = (&mut *reader)
             .take((MAX_HEAD - head.len()) as u64 + 1)
             .read_until(b'\n', &mut line)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| refused!("{e}"))?;
         if n == 0 {
-            return Err("connection closed before the request ended".into());
+            return Err(refused!("connection closed before the request ended"));
         }
         head.extend_from_slice(&line);
         if head.len() > MAX_HEAD {
-            return Err("request head too large".into());
+            return Err(refused!("request head too large"));
         }
         if line == b"\r\n" || line == b"\n" {
             break;
         }
     }
-    let head = String::from_utf8(head).map_err(|_| "request head is not UTF-8".to_string())?;
+    let head = String::from_utf8(head).map_err(|_| refused!("request head is not UTF-8"))?;
     let mut lines = head.lines();
     let first = lines.next().unwrap_or("");
     let mut parts = first.split_whitespace();
     let (method, target) = match (parts.next(), parts.next(), parts.next()) {
         (Some(m), Some(t), Some(v)) if v.starts_with("HTTP/1.") => (m.to_string(), t),
-        _ => return Err(format!("malformed request line `{first}`")),
+        _ => return Err(refused!("malformed request line `{first}`")),
     };
     let mut length = 0usize;
     let (mut host, mut origin) = (None, None);
@@ -418,7 +422,7 @@ fn parse_request(reader: &mut impl BufRead) -> Result<Request, String> {
                 length = v
                     .trim()
                     .parse()
-                    .map_err(|_| "bad Content-Length".to_string())?;
+                    .map_err(|_| refused!("bad Content-Length"))?;
             } else if k.eq_ignore_ascii_case("host") {
                 host = Some(v.trim().to_string());
             } else if k.eq_ignore_ascii_case("origin") {
@@ -427,14 +431,14 @@ fn parse_request(reader: &mut impl BufRead) -> Result<Request, String> {
         }
     }
     if length > MAX_BODY {
-        return Err(format!(
+        return Err(refused!(
             "body of {length} bytes is over the {MAX_BODY}-byte limit"
         ));
     }
     let mut body = vec![0; length];
     reader
         .read_exact(&mut body)
-        .map_err(|e| format!("body: {e}"))?;
+        .map_err(|e| refused!("body: {e}"))?;
     let (path, query) = match target.split_once('?') {
         Some((p, q)) => (p.to_string(), parse_query(q)),
         None => (target.to_string(), HashMap::new()),

@@ -1,7 +1,8 @@
 //! One viewer session: a game played by a bot or a person, streamed frame by frame.
 
+use crate::error::{Error, refused};
 use crate::humans::{self, HumanGame};
-use agents::{AgentError, AgentKind, AgentSpec, Models};
+use agents::{AgentKind, AgentSpec, Models};
 use flappy::agents::Agent;
 use flappy::render::{FRAME_LEN, Frame80, FrameStack, render80};
 use flappy::{Action, Env, Limits, Observation, Preset, Rules, Step};
@@ -60,7 +61,7 @@ pub struct SessionSpec {
 
 impl SessionSpec {
     /// Reads and checks the query of `/stream`.
-    pub fn from_query(q: &HashMap<String, String>, default_agent: &str) -> Result<Self, String> {
+    pub fn from_query(q: &HashMap<String, String>, default_agent: &str) -> Result<Self, Error> {
         let session = q.get("session").cloned().unwrap_or_default();
         if session.is_empty()
             || session.len() > 64
@@ -68,54 +69,54 @@ impl SessionSpec {
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
         {
-            return Err("`session` must be 1–64 letters, digits, - or _".into());
+            return Err(refused!("`session` must be 1–64 letters, digits, - or _"));
         }
         let agent = q
             .get("agent")
             .cloned()
             .unwrap_or_else(|| default_agent.to_string());
         if !["pb-cnn", "pb-uniform", "a3c", "human"].contains(&agent.as_str()) {
-            return Err(format!(
+            return Err(refused!(
                 "unknown agent `{agent}` (pb-cnn, pb-uniform, a3c, human)"
             ));
         }
         let mode = match q.get("mode").map(String::as_str) {
             None | Some("improved") => Mode::Improved,
             Some("paper") => Mode::Paper,
-            Some(m) => return Err(format!("unknown mode `{m}` (paper, improved)")),
+            Some(m) => return Err(refused!("unknown mode `{m}` (paper, improved)")),
         };
-        let value = |default: f64| -> Result<f64, String> {
+        let value = |default: f64| -> Result<f64, Error> {
             match q.get("value") {
                 None => Ok(default),
                 Some(v) => v
                     .parse::<f64>()
                     .ok()
                     .filter(|x| x.is_finite() && *x > 0.0)
-                    .ok_or_else(|| format!("`value` must be a positive number, got `{v}`")),
+                    .ok_or_else(|| refused!("`value` must be a positive number, got `{v}`")),
             }
         };
         let budget = match q.get("budget").map(String::as_str) {
             None | Some("eps") => {
                 let ms = value(1.5)?;
                 if ms > 1000.0 {
-                    return Err("ε must be at most 1000 ms".into());
+                    return Err(refused!("ε must be at most 1000 ms"));
                 }
                 Budget::Millis(ms)
             }
             Some("samples") => {
                 let n = value(256.0)?.round() as u64;
                 if !(1..=1_000_000).contains(&n) {
-                    return Err("N must be in 1..=1000000".into());
+                    return Err(refused!("N must be in 1..=1000000"));
                 }
                 Budget::Samples(n)
             }
-            Some(b) => return Err(format!("unknown budget `{b}` (eps, samples)")),
+            Some(b) => return Err(refused!("unknown budget `{b}` (eps, samples)")),
         };
         let seed = match q.get("seed") {
             None => 0,
             Some(s) => s
                 .parse()
-                .map_err(|_| format!("`seed` must be a whole number, got `{s}`"))?,
+                .map_err(|_| refused!("`seed` must be a whole number, got `{s}`"))?,
         };
         let speed = match q.get("speed") {
             None => 1.0,
@@ -132,11 +133,11 @@ impl SessionSpec {
     }
 }
 
-fn parse_speed(s: &str) -> Result<f64, String> {
+fn parse_speed(s: &str) -> Result<f64, Error> {
     s.parse::<f64>()
         .ok()
         .filter(|x| (0.25..=8.0).contains(x))
-        .ok_or_else(|| format!("speed must be between 0.25 and 8, got `{s}`"))
+        .ok_or_else(|| refused!("speed must be between 0.25 and 8, got `{s}`"))
 }
 
 /// What the page can change while a session runs.
@@ -155,7 +156,7 @@ pub struct Controls {
 impl Controls {
     /// Applies one control message: `{"cmd": "flap" | "pause" | "resume" | "step" |
     /// "speed", "value": …}`.
-    pub fn apply(&mut self, msg: &Value) -> Result<(), String> {
+    pub fn apply(&mut self, msg: &Value) -> Result<(), Error> {
         match msg.get("cmd").and_then(Value::as_str) {
             Some("flap") => self.flap = true,
             Some("pause") => self.paused = true,
@@ -168,15 +169,15 @@ impl Controls {
                 let v = msg
                     .get("value")
                     .and_then(Value::as_f64)
-                    .ok_or("speed needs a numeric \"value\"")?;
+                    .ok_or_else(|| refused!("speed needs a numeric \"value\""))?;
                 self.speed = parse_speed(&v.to_string())?;
             }
             Some(other) => {
-                return Err(format!(
+                return Err(refused!(
                     "unknown cmd `{other}` (flap, pause, resume, step, speed)"
                 ));
             }
-            None => return Err("missing \"cmd\"".into()),
+            None => return Err(refused!("missing \"cmd\"")),
         }
         Ok(())
     }
@@ -224,23 +225,21 @@ impl Session {
         players: &Players,
         preset: &str,
         humans_file: PathBuf,
-    ) -> Result<Session, String> {
-        let rules = Preset::from_name(preset)
-            .map_err(|e| e.to_string())?
-            .rules();
+    ) -> Result<Session, Error> {
+        let rules = Preset::from_name(preset)?.rules();
         let player = match spec.agent.as_str() {
             "human" => Player::Human,
             name => {
-                let kind: AgentKind = name.parse().map_err(|e: AgentError| e.to_string())?;
+                let kind: AgentKind = name.parse()?;
                 let agent = AgentSpec::new(kind)
                     .with_mode(spec.mode)
                     .with_budget(spec.budget);
                 let models = &players.models;
                 if kind.is_planner() {
-                    let planner = agent.planner(models).map_err(|e| e.to_string())?;
+                    let planner = agent.planner(models)?;
                     Player::Planner(Box::new(planner.with_plan_recording(PLANS_SHOWN)))
                 } else {
-                    Player::Other(agent.build(models).map_err(|e| e.to_string())?)
+                    Player::Other(agent.build(models)?)
                 }
             }
         };

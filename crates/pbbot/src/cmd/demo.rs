@@ -69,8 +69,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
         ),
         "mean score ± 95% CI",
         &bars,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     println!("chart: {}", charts[0].display());
     if let Some((score, seed, log, label)) = best {
         let path = a.out.join("best-game.gif");
@@ -78,8 +77,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
             max_frames: (a.gif_seconds * 30.0).round() as usize,
             ..Default::default()
         };
-        experiment::gif::write_replay(&game.rules()?, seed, &log, &path, options)
-            .map_err(anyhow::Error::msg)?;
+        experiment::gif::write_replay(&game.rules()?, seed, &log, &path, options)?;
         println!(
             "GIF of the best game ({label}, score {score}, seed {seed}; first {} s): {}",
             a.gif_seconds,

@@ -67,7 +67,7 @@ fn paper(a: PaperArgs) -> Result<()> {
         check_count("--samples", n, MAX_BUDGET_SAMPLES)?;
     }
     let shard = match &a.shard {
-        Some(x) => Shard::parse(x).map_err(anyhow::Error::msg)?,
+        Some(x) => Shard::parse(x)?,
         None => Shard::all(),
     };
     let bars = Bars::new(a.quiet);
@@ -82,8 +82,7 @@ fn paper(a: PaperArgs) -> Result<()> {
             .num_threads(n)
             .build()?
             .install(run),
-    }
-    .map_err(anyhow::Error::msg)?;
+    }?;
     bars.say(&format!("played in {:.0} s", start.elapsed().as_secs_f64()));
     if shard.count > 1 {
         println!(
@@ -94,14 +93,14 @@ fn paper(a: PaperArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let written = experiment::finish(&used, &a.out).map_err(anyhow::Error::msg)?;
+    let written = experiment::finish(&used, &a.out)?;
     print_written(&written, &a.out);
     Ok(())
 }
 
 fn merge(a: MergeArgs) -> Result<()> {
-    let s = experiment::merge(&a.dirs, &a.out).map_err(anyhow::Error::msg)?;
-    let written = experiment::finish(&s, &a.out).map_err(anyhow::Error::msg)?;
+    let s = experiment::merge(&a.dirs, &a.out)?;
+    let written = experiment::finish(&s, &a.out)?;
     print_written(&written, &a.out);
     Ok(())
 }

@@ -138,8 +138,7 @@ pub(crate) fn run(a: PlayArgs) -> Result<()> {
             path,
             options,
             Some(&overlay),
-        )
-        .map_err(anyhow::Error::msg)?;
+        )?;
         println!("GIF: {} ({n} frames)", path.display());
     }
     if let Some(path) = &a.trace {

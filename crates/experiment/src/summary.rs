@@ -1,0 +1,73 @@
+//! Per-setting summaries of finished stages and [`finish`](crate::finish), which writes the
+//! tables, charts and report.
+
+use crate::grid::{CellResult, Stage};
+use crate::stats;
+use serde::{Deserialize, Serialize};
+
+/// Summary of one setting's games.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SettingSummary {
+    /// Stage.
+    pub stage: Stage,
+    /// Agent name.
+    pub agent: String,
+    /// Planner mode.
+    pub mode: String,
+    /// "eps" / "samples" / "".
+    pub budget_kind: String,
+    /// ε (ms) or N.
+    pub budget: f64,
+    /// Games.
+    pub games: usize,
+    /// Mean score.
+    pub mean: f64,
+    /// 95% CI half-width.
+    pub ci95: f64,
+    /// Median score.
+    pub median: f64,
+    /// Best score.
+    pub max: u32,
+    /// Games that reached the score cap.
+    pub capped: usize,
+    /// Mean ms per decision.
+    pub decision_ms: f64,
+    /// Mean plans per decision.
+    pub samples_per_decision: f64,
+}
+
+/// Groups cells by setting (grid order) and summarises each.
+pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
+    let mut groups: Vec<(String, Vec<&CellResult>)> = Vec::new();
+    for c in cells {
+        let key = format!("{}/{}", c.cell.stage.name(), c.cell.setting());
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(c),
+            None => groups.push((key, vec![c])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(_, v)| {
+            let scores: Vec<f64> = v.iter().map(|c| f64::from(c.score)).collect();
+            let (mean, ci95) = stats::mean_ci(&scores);
+            let n = v.len() as f64;
+            let first = &v[0].cell;
+            SettingSummary {
+                stage: first.stage,
+                agent: first.agent.name().into(),
+                mode: first.mode.name().to_string(),
+                budget_kind: first.budget_kind.name().to_string(),
+                budget: first.budget,
+                games: v.len(),
+                mean,
+                ci95,
+                median: stats::median(&scores),
+                max: v.iter().map(|c| c.score).max().unwrap_or(0),
+                capped: v.iter().filter(|c| !c.crashed).count(),
+                decision_ms: v.iter().map(|c| c.decision_ms).sum::<f64>() / n,
+                samples_per_decision: v.iter().map(|c| c.samples_per_decision).sum::<f64>() / n,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,516 @@
+//! The observer: fits the [`FittedModel`] online from observations and the bot's actions.
+
+use crate::model::{ActionEffect, Ceiling, EffectKind, Estimate, FittedModel, default_model};
+use crate::{HISTORY, MAX_PATH, MIN_FLAPS, MIN_IDLE, MIN_PATH_SAMPLES, SET_AGREEMENT};
+use flappy::Observation;
+use std::collections::VecDeque;
+
+/// One observed frame-to-frame move of the bird.
+#[derive(Clone, Copy, Debug)]
+struct Transition {
+    /// Displacement in the previous frame (the velocity entering this one).
+    u_prev: f64,
+    /// Action taken this frame.
+    action: usize,
+    /// Displacement this frame.
+    u: f64,
+    /// Frames since the last flap (0: this frame flapped; `usize::MAX`: none this game).
+    offset: usize,
+}
+
+/// Watches the game frame by frame and fits the [`FittedModel`].
+#[derive(Clone, Debug)]
+pub struct Observer {
+    last: Option<Observation>,
+    /// Displacement of the last clean move (None if unknown or disturbed by a boundary).
+    last_u: Option<f64>,
+    /// Best estimate of the bird's current velocity.
+    velocity: f64,
+    transitions: VecDeque<Transition>,
+    /// Flap moves whose entering velocity was unknown (a game's first move, or the first after
+    /// a boundary): evidence for "the flap sets" only, the latest [`HISTORY`]. A bot that
+    /// flaps on its first frame learns its flap a flap sooner.
+    set_only_flaps: VecDeque<f64>,
+    /// Frames since the last flap before the latest frame (None: no flap this game).
+    since_flap: Option<usize>,
+    /// Moves that ended at the top of the screen: (predicted y, observed y), the latest
+    /// [`HISTORY`].
+    top_moves: VecDeque<(f64, f64)>,
+    /// The game said (or showed) that the top of the screen kills.
+    ceiling_kills: bool,
+    /// What the game told about the top of the screen (overrides what was seen).
+    told_ceiling: Option<Ceiling>,
+    /// The newest pipe seen: its x now and its gap, while it is tracked.
+    newest: Option<(f64, f64)>,
+    speed_samples: VecDeque<f64>,
+    spacing_samples: VecDeque<f64>,
+    gap_tops: Vec<f64>,
+    model: FittedModel,
+}
+
+impl Default for Observer {
+    fn default() -> Self {
+        Observer::new()
+    }
+}
+
+impl Observer {
+    /// An observer with no data (the model is all defaults).
+    pub fn new() -> Observer {
+        Observer {
+            last: None,
+            last_u: None,
+            velocity: 0.0,
+            transitions: VecDeque::with_capacity(HISTORY),
+            set_only_flaps: VecDeque::new(),
+            since_flap: None,
+            top_moves: VecDeque::new(),
+            ceiling_kills: false,
+            told_ceiling: None,
+            newest: None,
+            speed_samples: VecDeque::with_capacity(HISTORY),
+            spacing_samples: VecDeque::with_capacity(HISTORY),
+            gap_tops: Vec::new(),
+            model: default_model(),
+        }
+    }
+
+    /// Forgets the current game's last frame but keeps everything learned (a new game of the
+    /// same world). The first observation of the new game follows.
+    pub fn new_game(&mut self, first: &Observation) {
+        self.last = None;
+        self.last_u = None;
+        self.velocity = 0.0;
+        self.since_flap = None;
+        self.newest = None;
+        self.observe_first(first);
+    }
+
+    /// Records how the last game ended: `at_top` if the bird died leaving the top of the
+    /// screen (a game's own death report, or a bot that saw its bird there when it died).
+    pub fn game_over(&mut self, at_top: bool) {
+        if at_top {
+            self.ceiling_kills = true;
+            self.refit();
+        }
+    }
+
+    /// Takes the game's word for what the top of the screen does (a protocol hint); it
+    /// overrides what was seen. `Ceiling::Unknown` withdraws the hint.
+    pub fn tell_ceiling(&mut self, ceiling: Ceiling) {
+        self.told_ceiling = (ceiling != Ceiling::Unknown).then_some(ceiling);
+        self.refit();
+    }
+
+    /// Frames since the bird's last flap before the latest observation (0: it flapped on
+    /// that frame), None if it has not flapped this game.
+    pub fn frames_since_flap(&self) -> Option<usize> {
+        self.since_flap
+    }
+
+    fn observe_first(&mut self, obs: &Observation) {
+        self.take_geometry(obs);
+        for p in obs.pipes() {
+            if p.gap_top.is_finite() && p.gap_bottom.is_finite() {
+                if self.gap_tops.len() == HISTORY {
+                    self.gap_tops.remove(0);
+                }
+                self.gap_tops.push(p.gap_top);
+            }
+        }
+        self.newest = obs.pipes().last().map(|p| (p.x, p.gap_top));
+        self.last = Some(*obs);
+        self.refit();
+    }
+
+    /// Records that `action` (0 idle, 1 flap) was taken on the frame after the previous
+    /// observation and `obs` is what followed.
+    pub fn observe(&mut self, action: usize, obs: &Observation) {
+        let Some(prev) = self.last else {
+            self.observe_first(obs);
+            return;
+        };
+        self.take_geometry(obs);
+        let (y0, y1) = (prev.bird.y, obs.bird.y);
+        let u = y1 - y0;
+        let at_top = y0 <= 0.0 || y1 <= 0.0;
+        let at_ground = y1 + obs.bird.h >= obs.ground_y - 1.0;
+        let predicted_v = self
+            .model
+            .next_velocity(self.velocity, self.since_flap, action);
+        let offset = if action == 1 {
+            0
+        } else {
+            self.since_flap.map_or(usize::MAX, |s| s.saturating_add(1))
+        };
+        if at_top && y1 <= 0.0 && y0 > 0.0 {
+            if self.top_moves.len() == HISTORY {
+                self.top_moves.pop_front();
+            }
+            self.top_moves.push_back((y0 + predicted_v, y1));
+        }
+        if at_top || at_ground {
+            // A boundary moved the bird: its displacement is not its velocity.
+            self.velocity = predicted_v;
+            self.last_u = None;
+        } else {
+            if let Some(u_prev) = self.last_u {
+                if self.transitions.len() == HISTORY {
+                    self.transitions.pop_front();
+                }
+                self.transitions.push_back(Transition {
+                    u_prev,
+                    action,
+                    u,
+                    offset,
+                });
+            } else if action == 1 {
+                if self.set_only_flaps.len() == HISTORY {
+                    self.set_only_flaps.pop_front();
+                }
+                self.set_only_flaps.push_back(u);
+            }
+            self.velocity = u;
+            self.last_u = Some(u);
+        }
+        self.since_flap = (offset != usize::MAX).then_some(offset);
+        self.track_pipes(&prev, obs);
+        self.last = Some(*obs);
+        self.refit();
+    }
+
+    /// The bird's current velocity (px per frame, down positive) as best known.
+    pub fn velocity(&self) -> f64 {
+        self.velocity
+    }
+
+    /// The latest observation.
+    pub fn last_observation(&self) -> Option<&Observation> {
+        self.last.as_ref()
+    }
+
+    /// The model fitted so far.
+    pub fn model(&self) -> &FittedModel {
+        &self.model
+    }
+
+    fn take_geometry(&mut self, obs: &Observation) {
+        let m = &mut self.model;
+        m.bird_size = (obs.bird.w, obs.bird.h);
+        m.bird_x = obs.bird.x;
+        m.ground_y = obs.ground_y;
+        m.screen_width = obs.screen_width;
+        // A pipe without a top or a bottom (an infinite edge) says nothing about the gap.
+        if let Some(p) = obs
+            .pipes()
+            .iter()
+            .rev()
+            .find(|p| p.gap_top.is_finite() && p.gap_bottom.is_finite())
+        {
+            m.gap_size = p.gap_bottom - p.gap_top;
+            m.pipe_width = p.width;
+        }
+    }
+
+    fn track_pipes(&mut self, prev: &Observation, obs: &Observation) {
+        // A pipe keeps its gap while it moves, so match pipes by gap and a plausible leftward
+        // step; an unmatched pipe on the right is new.
+        for p in obs.pipes() {
+            let matched = prev.pipes().iter().find(|q| {
+                q.gap_top == p.gap_top && q.gap_bottom == p.gap_bottom && {
+                    let dx = q.x - p.x;
+                    dx > 0.0 && dx < p.width
+                }
+            });
+            match matched {
+                Some(q) => push_bounded(&mut self.speed_samples, q.x - p.x),
+                None => {
+                    let rightmost = prev.pipes().iter().map(|q| q.x).fold(f64::MIN, f64::max);
+                    // Only a pipe with both halves tells where gaps lie.
+                    if p.x > rightmost && p.gap_top.is_finite() && p.gap_bottom.is_finite() {
+                        if self.gap_tops.len() == HISTORY {
+                            self.gap_tops.remove(0);
+                        }
+                        self.gap_tops.push(p.gap_top);
+                    }
+                }
+            }
+        }
+        for pair in obs.pipes().windows(2) {
+            push_bounded(&mut self.spacing_samples, pair[1].x - pair[0].x);
+        }
+        // Where the newest pipe is now: on screen, or one pipe-speed further left each frame
+        // since it left. A new pipe behind it gives a spacing sample even when only one pipe
+        // is ever on screen (pairs on screen give theirs above).
+        let speed = if self.speed_samples.is_empty() {
+            None
+        } else {
+            Some(self.speed_samples.iter().sum::<f64>() / self.speed_samples.len() as f64)
+        };
+        let newest_on_screen = obs.pipes().last().copied();
+        self.newest = match (self.newest, newest_on_screen) {
+            (Some((x, gap)), Some(p)) if p.gap_top == gap && p.x <= x + 1e-9 => Some((p.x, gap)),
+            (Some((x, _)), Some(p)) => {
+                let shown_together = obs.pipes().len() > 1;
+                if !shown_together && p.x > x {
+                    push_bounded(&mut self.spacing_samples, p.x - x);
+                }
+                Some((p.x, p.gap_top))
+            }
+            (Some((x, gap)), None) => speed.map(|s| (x - s, gap)),
+            (None, p) => p.map(|p| (p.x, p.gap_top)),
+        };
+    }
+
+    fn refit(&mut self) {
+        let mut m = std::mem::replace(&mut self.model, default_model());
+        let defaults = default_model();
+        let mut in_default = Vec::new();
+
+        // Gravity, the terminal speed and the flap's path length depend on each other:
+        // gravity and the cap are measured past the path, and the path ends where gravity
+        // explains the moves. A first guess from falling moves (no rising path contributes
+        // to them), then, once the path's end is decided, from every move past it.
+        let idle = || self.transitions.iter().filter(|t| t.action == 0);
+        let mut path_len = 1;
+        let mut gravity = None;
+        let mut cap = f64::INFINITY;
+        for round in 0..2 {
+            let past_path = || idle().filter(|t| t.offset >= path_len);
+            // A terminal speed is a fall: rising moves are a flap's doing.
+            let top_speed = past_path()
+                .map(|t| t.u)
+                .filter(|u| *u > 0.0)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let at_cap = past_path()
+                .filter(|t| (t.u - top_speed).abs() < 1e-9 && t.u_prev >= t.u - 1e-9)
+                .count();
+            m.max_fall = (at_cap >= 2).then_some(top_speed);
+            m.fastest_fall = top_speed.max(0.0);
+            cap = m.max_fall.unwrap_or(f64::INFINITY);
+            // A move at the fastest speed seen may have been capped (a partial increment),
+            // known cap or not: leave it out of gravity.
+            let free_fall = || past_path().filter(|t| t.u < top_speed - 1e-9);
+            let estimate = if round == 0 {
+                Estimate::from_samples(
+                    free_fall()
+                        .filter(|t| t.u_prev >= 0.0 && t.u > 0.0)
+                        .map(|t| t.u - t.u_prev),
+                )
+            } else {
+                Estimate::from_samples(free_fall().map(|t| t.u - t.u_prev))
+            };
+            // Gravity pulls down: anything else is a path not yet recognised. Without it, the
+            // default still tells a path from a flap the bird then falls from.
+            let measured = estimate.filter(|g| g.n >= MIN_IDLE && g.mean > 0.0);
+            gravity = measured;
+            let g = measured.unwrap_or(defaults.idle.gamma);
+            let decided;
+            (path_len, decided) = self.path_length(g.mean, g.std, cap);
+            if measured.is_none() || !decided {
+                // Too few flaps to tell where a path ends: the moves past it may be part of it.
+                break;
+            }
+        }
+        match gravity {
+            Some(g) => {
+                m.idle.gamma = g;
+            }
+            None => {
+                m.idle = defaults.idle;
+                in_default.push("gravity");
+            }
+        }
+
+        // The flap: "sets" vs "adds", whichever leaves the smaller residual; a path when the
+        // frames after it follow one better than they follow gravity.
+        let flaps = || self.transitions.iter().filter(|t| t.action == 1);
+        let set_tested = Estimate::from_samples(flaps().map(|t| t.u));
+        let set_all = Estimate::from_samples(
+            flaps()
+                .map(|t| t.u)
+                .chain(self.set_only_flaps.iter().copied()),
+        );
+        let add = Estimate::from_samples(flaps().map(|t| t.u - t.u_prev));
+        let kind = match (set_tested, add) {
+            (Some(set), Some(add)) if add.n >= MIN_FLAPS => Some(if path_len > 1 {
+                EffectKind::Path
+            } else if set.std <= add.std {
+                EffectKind::Set
+            } else {
+                EffectKind::Add
+            }),
+            // Too few flaps to test "adds": flaps that set one velocity every time are
+            // evidence enough to stop guessing.
+            _ => set_all
+                .filter(|s| s.n >= MIN_FLAPS && s.std <= SET_AGREEMENT * s.mean.abs())
+                .map(|_| EffectKind::Set),
+        };
+        match (kind, set_all) {
+            (Some(kind), Some(set)) => {
+                let gamma = match (kind, add) {
+                    (EffectKind::Add, Some(add)) => add,
+                    _ => set,
+                };
+                m.flap = ActionEffect {
+                    kind,
+                    gamma,
+                    residual_set: set_tested.map_or(f64::NAN, |e| e.std),
+                    residual_add: add.map_or(f64::NAN, |e| e.std),
+                    path: Vec::new(),
+                    residual_path: f64::NAN,
+                    residual_gravity_in_path: f64::NAN,
+                };
+                if kind == EffectKind::Path {
+                    let g = m.idle.gamma.mean;
+                    let fit = (1..path_len).map(|j| self.path_fit(j, g, cap));
+                    let (mut path_ss, mut gravity_ss, mut n) = (0.0, 0.0, 0usize);
+                    let mut moves = vec![set.mean];
+                    let mut spread = vec![set.std * set.std];
+                    for f in fit {
+                        moves.push(f.mean);
+                        spread.push(f.spread * f.spread);
+                        path_ss += f.path_ss;
+                        gravity_ss += f.gravity_ss;
+                        n += f.n;
+                    }
+                    // The path's noise: the pooled spread of its moves.
+                    m.flap.gamma.std = (spread.iter().sum::<f64>() / spread.len() as f64).sqrt();
+                    m.flap.path = moves;
+                    m.flap.residual_path = (path_ss / n.max(1) as f64).sqrt();
+                    m.flap.residual_gravity_in_path = (gravity_ss / n.max(1) as f64).sqrt();
+                }
+            }
+            _ => {
+                m.flap = defaults.flap;
+                in_default.push("flap");
+            }
+        }
+
+        // Ceiling: did moves into the top end where free flight would have put them?
+        let clamped = self
+            .top_moves
+            .iter()
+            .filter(|(pred, seen)| *pred < -0.5 && (seen - pred) > 0.5)
+            .count();
+        let free = self.top_moves.len() - clamped;
+        m.ceiling = if let Some(told) = self.told_ceiling {
+            told
+        } else if self.ceiling_kills {
+            Ceiling::Kills
+        } else if clamped > free {
+            Ceiling::Clamp
+        } else if free > 0 {
+            Ceiling::PassThrough
+        } else {
+            Ceiling::Unknown
+        };
+        m.newest_pipe_x = self.newest.map(|(x, _)| x);
+
+        match Estimate::from_samples(self.speed_samples.iter().copied()) {
+            Some(s) => m.pipe_speed = s,
+            None => {
+                m.pipe_speed = defaults.pipe_speed;
+                in_default.push("pipe_speed");
+            }
+        }
+        match Estimate::from_samples(self.spacing_samples.iter().copied()) {
+            Some(s) => m.pipe_spacing = s,
+            None => {
+                m.pipe_spacing = defaults.pipe_spacing;
+                in_default.push("pipe_spacing");
+            }
+        }
+        if self.gap_tops.is_empty() {
+            in_default.push("gap_tops");
+        }
+        m.gap_tops.clone_from(&self.gap_tops);
+        m.defaults_in_use = in_default;
+        self.model = m;
+    }
+}
+
+/// What the moves `j` frames after a flap (with no flap since) say about a path through j.
+struct PathFit {
+    /// Their mean.
+    mean: f64,
+    /// Their sd.
+    spread: f64,
+    /// Held-out squared error of "the bird moves by the mean of the other flaps" (two folds
+    /// by flap parity).
+    path_ss: f64,
+    /// Squared error of "gravity acts on the velocity".
+    gravity_ss: f64,
+    /// The smallest absolute error of gravity on one move (∞ for none).
+    closest_gravity: f64,
+    /// How many.
+    n: usize,
+}
+
+impl Observer {
+    fn path_fit(&self, j: usize, g: f64, cap: f64) -> PathFit {
+        let at = || {
+            self.transitions
+                .iter()
+                .filter(move |t| t.action == 0 && t.offset == j)
+        };
+        let n = at().count();
+        let mut fold_sum = [0.0; 2];
+        let mut fold_n = [0usize; 2];
+        for (i, t) in at().enumerate() {
+            fold_sum[i % 2] += t.u;
+            fold_n[i % 2] += 1;
+        }
+        let fold_mean = |f: usize| fold_sum[f] / fold_n[f].max(1) as f64;
+        let (mut path_ss, mut gravity_ss, mut closest_gravity) = (0.0, 0.0, f64::INFINITY);
+        for (i, t) in at().enumerate() {
+            path_ss += (t.u - fold_mean(1 - i % 2)).powi(2);
+            let miss = t.u - (t.u_prev + g).min(cap);
+            gravity_ss += miss * miss;
+            closest_gravity = closest_gravity.min(miss.abs());
+        }
+        let e = Estimate::from_samples(at().map(|t| t.u));
+        PathFit {
+            mean: e.map_or(0.0, |e| e.mean),
+            spread: e.map_or(0.0, |e| e.std),
+            path_ss,
+            gravity_ss,
+            closest_gravity,
+            n,
+        }
+    }
+
+    /// Frames a flap's path lasts (1: the flap sets or adds, then gravity acts): the run of
+    /// frames after a flap on which a path predicts held-out flaps clearly better than
+    /// gravity `g` (noise sd `g_std`); and whether its end was decided. A frame that too few
+    /// flaps reached for a held-out test joins the path (undecided) only if gravity misses
+    /// every move seen there by far more than its noise: a bot learning a path must not
+    /// imagine gravity where it has not seen it act.
+    fn path_length(&self, g: f64, g_std: f64, cap: f64) -> (usize, bool) {
+        for k in 1..MAX_PATH {
+            let f = self.path_fit(k, g, cap);
+            if f.n < MIN_PATH_SAMPLES {
+                let far = 4.0 * g_std + 0.25;
+                let unexplained = f.n > 0 && f.closest_gravity > far;
+                if !unexplained {
+                    return (k, false);
+                }
+                continue;
+            }
+            // "Clearly": half the squared error, and more than rounding (a deterministic
+            // world fits both laws exactly).
+            let tolerance = 1e-9 * f.n as f64;
+            if f.path_ss >= 0.5 * f.gravity_ss - tolerance {
+                return (k, true);
+            }
+        }
+        (MAX_PATH, true)
+    }
+}
+
+fn push_bounded(q: &mut VecDeque<f64>, x: f64) {
+    if q.len() == HISTORY {
+        q.pop_front();
+    }
+    q.push_back(x);
+}
