@@ -9,7 +9,7 @@ use crate::mlp::Mlp;
 use crate::train::{Learner, TrainState};
 use crate::{Config, Error, Network, ObsKind};
 use burn::store::{ModuleSnapshot, SafetensorsStore};
-use prior::atomic_write;
+use files::atomic_write;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -74,7 +74,7 @@ fn meta_for(obs: ObsKind, architecture: &str, config: &Config, state: &TrainStat
         input_len: obs_len(obs),
         config: config.clone(),
         state: state.clone(),
-        git_revision: prior::checkpoint::git_revision(),
+        git_revision: files::git_revision(),
     }
 }
 

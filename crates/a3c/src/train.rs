@@ -151,6 +151,57 @@ pub trait Hooks<N: Network> {
 pub struct NoHooks;
 impl<N: Network> Hooks<N> for NoHooks {}
 
+/// Saves a learner's checkpoint (e.g. [`crate::checkpoint::save_features`]).
+pub type SaveFn<N> = fn(&Learner<N>, &Config, &std::path::Path) -> Result<(), crate::Error>;
+
+/// The files a training run keeps up to date: the learning curve, rewritten whole after each
+/// row (so a crash never leaves a torn file), and the checkpoint. As [`Hooks`] it drops a
+/// failed curve write; callers that report one use [`CurveWriter::push`].
+pub struct CurveWriter<N: Network> {
+    csv: String,
+    /// Where the curve goes.
+    pub csv_path: std::path::PathBuf,
+    out: std::path::PathBuf,
+    config: Config,
+    save: SaveFn<N>,
+}
+
+impl<N: Network> CurveWriter<N> {
+    /// A writer of `csv` (the header and any rows kept from before) to `csv_path`, and of
+    /// checkpoints of `config`'s run to `out` with `save`.
+    pub fn new(
+        csv: String,
+        csv_path: std::path::PathBuf,
+        out: std::path::PathBuf,
+        config: Config,
+        save: SaveFn<N>,
+    ) -> CurveWriter<N> {
+        CurveWriter {
+            csv,
+            csv_path,
+            out,
+            config,
+            save,
+        }
+    }
+
+    /// Adds a row and rewrites the curve.
+    pub fn push(&mut self, point: &CurvePoint) -> std::io::Result<()> {
+        self.csv.push_str(&point.csv());
+        self.csv.push('\n');
+        files::atomic_write(&self.csv_path, self.csv.as_bytes())
+    }
+}
+
+impl<N: Network> Hooks<N> for CurveWriter<N> {
+    fn row(&mut self, point: &CurvePoint) {
+        let _ = self.push(point);
+    }
+    fn checkpoint(&mut self, learner: &Learner<N>) -> Result<(), crate::Error> {
+        (self.save)(learner, &self.config, &self.out)
+    }
+}
+
 /// How often the watcher logs and saves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Schedule {

@@ -141,7 +141,7 @@ pub fn write_replay_with(
             }
         }
     }
-    prior::atomic_write(path, &bytes)
+    files::atomic_write(path, &bytes)
         .map_err(|e| io_error!("cannot write {}: {e}", path.display()))?;
     Ok(count)
 }

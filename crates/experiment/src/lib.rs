@@ -23,7 +23,5 @@ mod summary;
 pub use error::Error;
 pub use grid::{AgentKind, BudgetKind, Cell, CellMode, CellResult, Settings, Shard, Stage, grid};
 pub use report::finish;
-pub use run::{
-    Bars, Reporter, StageFile, fingerprint_bytes, merge, read_stage, run, stage_fingerprint,
-};
+pub use run::{Reporter, StageFile, fingerprint_bytes, merge, read_stage, run, stage_fingerprint};
 pub use summary::{SettingSummary, summarise};

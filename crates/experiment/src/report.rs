@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 pub const HUMAN_AVERAGE: f64 = 11.27;
 
 fn write(path: &Path, text: &str) -> Result<PathBuf, Error> {
-    prior::atomic_write(path, text.as_bytes())
+    files::atomic_write(path, text.as_bytes())
         .map_err(|e| io_error!("cannot write {}: {e}", path.display()))?;
     Ok(path.to_path_buf())
 }
@@ -307,7 +307,7 @@ fn report_text(
          paired), games end after {} pipes. Games run one per core in parallel; ε is wall-clock time \
          per decision on this machine, N (Fig. 3(a′)) is machine-independent.\n",
         machine(),
-        prior::checkpoint::git_revision(),
+        files::git_revision(),
         settings.preset,
         settings.seed,
         settings.games,

@@ -7,7 +7,6 @@ use crate::grid::{BudgetKind, Cell, CellMode, CellResult, Settings, Shard, Stage
 use flappy::agents::Agent;
 use flappy::arena::play_game;
 use flappy::{Limits, Rules, game_seed};
-use indicatif::{ProgressBar, ProgressStyle};
 use planner::{Budget, Mode};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -88,7 +87,7 @@ pub fn read_stage(dir: &Path, stage: Stage) -> Result<Option<StageFile>, Error> 
 
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
     let bytes = serde_json::to_vec_pretty(value).map_err(|e| invalid!("{e}"))?;
-    prior::atomic_write(path, &bytes).map_err(|e| io_error!("cannot write {}: {e}", path.display()))
+    files::atomic_write(path, &bytes).map_err(|e| io_error!("cannot write {}: {e}", path.display()))
 }
 
 /// What playing needs: the models, loaded once.
@@ -131,59 +130,6 @@ pub trait Reporter: Sync {
     fn stage_done(&self);
     /// A line for the user.
     fn say(&self, line: &str);
-}
-
-/// Progress bars on stderr.
-pub struct Bars {
-    bar: Mutex<ProgressBar>,
-    quiet: bool,
-}
-
-impl Bars {
-    /// Visible bars unless `quiet`.
-    pub fn new(quiet: bool) -> Bars {
-        Bars {
-            bar: Mutex::new(ProgressBar::hidden()),
-            quiet,
-        }
-    }
-}
-
-impl Reporter for Bars {
-    fn stage(&self, stage: &str, todo: u64, skipped: bool) {
-        if skipped {
-            self.say(&format!("{stage}: up to date, skipped"));
-            return;
-        }
-        let bar = if self.quiet {
-            ProgressBar::hidden()
-        } else {
-            ProgressBar::new(todo)
-        };
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{msg:>14} [{bar:30}] {pos}/{len} games {elapsed} (eta {eta})",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_message(stage.to_string());
-        *self.bar.lock().unwrap_or_else(|e| e.into_inner()) = bar;
-    }
-    fn cell(&self) {
-        self.bar.lock().unwrap_or_else(|e| e.into_inner()).inc(1);
-    }
-    fn stage_done(&self) {
-        self.bar
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .finish_and_clear();
-    }
-    fn say(&self, line: &str) {
-        if !self.quiet {
-            eprintln!("{line}");
-        }
-    }
 }
 
 /// Plays one cell.
@@ -236,12 +182,13 @@ fn ensure_a3c(settings: &Settings, out: &Path, reporter: &dyn Reporter) -> Resul
         config.initial_flap_prob,
         config.seed,
     );
-    let mut hooks = CurveHooks {
-        csv: format!("{}\n", a3c::train::CURVE_HEADER),
-        csv_path: path.with_extension("curve.csv"),
-        out: path.clone(),
-        config: config.clone(),
-    };
+    let mut hooks = a3c::train::CurveWriter::new(
+        format!("{}\n", a3c::train::CURVE_HEADER),
+        path.with_extension("curve.csv"),
+        path.clone(),
+        config.clone(),
+        a3c::checkpoint::save_features,
+    );
     let schedule = a3c::train::Schedule {
         log_every: (settings.a3c_frames / 100).max(1),
         checkpoint_every: (settings.a3c_frames / 10).max(1),
@@ -254,24 +201,6 @@ fn ensure_a3c(settings: &Settings, out: &Path, reporter: &dyn Reporter) -> Resul
         &mut hooks,
     )?;
     Ok(path)
-}
-
-struct CurveHooks {
-    csv: String,
-    csv_path: PathBuf,
-    out: PathBuf,
-    config: a3c::Config,
-}
-
-impl a3c::train::Hooks<a3c::mlp::Mlp> for CurveHooks {
-    fn row(&mut self, p: &a3c::train::CurvePoint) {
-        self.csv.push_str(&p.csv());
-        self.csv.push('\n');
-        let _ = prior::atomic_write(&self.csv_path, self.csv.as_bytes());
-    }
-    fn checkpoint(&mut self, l: &a3c::train::Learner<a3c::mlp::Mlp>) -> Result<(), a3c::Error> {
-        a3c::checkpoint::save_features(l, &self.config, &self.out)
-    }
 }
 
 /// Plays this shard's cells of every stage, skipping stages already done with the same

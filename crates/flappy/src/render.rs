@@ -2,7 +2,7 @@
 //! φ preprocessing, without rendering a big image first), a 288×512 RGB frame for people, and
 //! the 4-frame stacker that forms the CNN's input.
 
-use crate::game::{Env, Observation};
+use crate::game::{BirdBox, Env, Observation};
 
 /// Side of the square grayscale frame.
 pub const SIDE: usize = 80;
@@ -63,13 +63,29 @@ pub fn render80(env: &Env, out: &mut Frame80) {
             fill(out, SIDE, cols, rows, GRAY_PIPE);
         }
     }
-    if let Some(rows) = span(r.ground_y, r.screen_height, sy, SIDE) {
+    let bird = BirdBox {
+        x: r.bird_x,
+        y: env.bird_y(),
+        w: r.bird_width,
+        h: r.bird_height,
+    };
+    draw_ground_and_bird(out, (sx, sy), r.ground_y, r.screen_height, bird);
+}
+
+/// The ground from `ground_y` down, then the bird on top: the end of every 80×80 frame.
+fn draw_ground_and_bird(
+    out: &mut Frame80,
+    (sx, sy): (f64, f64),
+    ground_y: f64,
+    screen_height: f64,
+    bird: BirdBox,
+) {
+    if let Some(rows) = span(ground_y, screen_height, sy, SIDE) {
         fill(out, SIDE, (0, SIDE), rows, GRAY_GROUND);
     }
-    let y = env.bird_y();
     if let (Some(cols), Some(rows)) = (
-        span(r.bird_x, r.bird_x + r.bird_width, sx, SIDE),
-        span(y, y + r.bird_height, sy, SIDE),
+        span(bird.x, bird.x + bird.w, sx, SIDE),
+        span(bird.y, bird.y + bird.h, sy, SIDE),
     ) {
         fill(out, SIDE, cols, rows, GRAY_BIRD);
     }
@@ -95,16 +111,7 @@ pub fn render80_view(obs: &Observation, out: &mut Frame80) {
             }
         }
     }
-    if let Some(rows) = span(obs.ground_y, obs.screen_height, sy, SIDE) {
-        fill(out, SIDE, (0, SIDE), rows, GRAY_GROUND);
-    }
-    let bird = obs.bird;
-    if let (Some(cols), Some(rows)) = (
-        span(bird.x, bird.x + bird.w, sx, SIDE),
-        span(bird.y, bird.y + bird.h, sy, SIDE),
-    ) {
-        fill(out, SIDE, cols, rows, GRAY_BIRD);
-    }
+    draw_ground_and_bird(out, (sx, sy), obs.ground_y, obs.screen_height, obs.bird);
 }
 
 /// An RGB image, row-major, 3 bytes a pixel.

@@ -388,6 +388,16 @@ impl Rules {
         Ok(rules)
     }
 
+    /// The rules of preset `preset` with the physics file `physics` laid over them, if any:
+    /// what every command's `--preset` and `--physics` mean.
+    pub fn load(preset: &str, physics: Option<&Path>) -> Result<Rules, RulesError> {
+        let base = Preset::from_name(preset)?.rules();
+        match physics {
+            Some(path) => Rules::overlay_file(&base, path),
+            None => Ok(base),
+        }
+    }
+
     /// Reads a TOML overlay from a file (see [`Rules::overlay_toml`]).
     pub fn overlay_file(base: &Rules, path: &Path) -> Result<Rules, RulesError> {
         let text = std::fs::read_to_string(path).map_err(|source| RulesError::Io {

@@ -5,9 +5,9 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::Path;
 
-/// Writes `bytes` to `path` atomically ([`prior::atomic_write`]), with the path in the error.
+/// Writes `bytes` to `path` atomically ([`files::atomic_write`]), with the path in the error.
 pub(crate) fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    prior::atomic_write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    files::atomic_write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// A progress bar of `len` steps drawn with `template` (indicatif's syntax).

@@ -145,18 +145,10 @@ fn the_ceiling_is_deadly_until_seen_and_a_death_there_says_kills() {
     assert_eq!(o.model().ceiling, Ceiling::Kills, "kept across games");
 }
 
-/// Plays `frames` frames of a controller that flaps when the bird is below a point just above
-/// the next gap's bottom (it passes pipes, so pipe dynamics can be seen), feeding an observer.
+/// Plays `frames` frames of the hover rule (it passes pipes, so pipe dynamics can be seen),
+/// feeding an observer.
 fn observe_hovering(rules: Rules, frames: usize, seed: u64) -> Observer {
-    observe_with(rules, frames, seed, |obs| {
-        let next = obs.pipes().iter().find(|p| p.x + p.width > obs.bird.x);
-        let target = next.map_or(250.0, |p| p.gap_bottom - obs.bird.h - 20.0);
-        if obs.bird.y > target {
-            Action::Flap
-        } else {
-            Action::Idle
-        }
-    })
+    observe_with(rules, frames, seed, flappy::agents::hover)
 }
 
 #[test]

@@ -3,11 +3,11 @@
 //! metadata beside it for people. The safetensors file is written atomically and is the only
 //! thing the loader trusts, so a crash can never pair new weights with stale settings.
 
-use crate::atomic_write;
 use crate::dataset::PREPROCESSING;
 use crate::model::{ARCHITECTURE, PriorNet};
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
+use files::atomic_write;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -86,17 +86,6 @@ pub enum CheckpointError {
 /// The JSON sidecar's path for a weights file (`x.safetensors` → `x.json`).
 pub fn sidecar_path(weights: &Path) -> PathBuf {
     weights.with_extension("json")
-}
-
-/// The current git revision, if the working directory is in a repository.
-pub fn git_revision() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
 }
 
 /// Saves `net` and `meta` to `path` (atomically) and the sidecar beside it.

@@ -15,7 +15,7 @@
 //! at that frame (also those not yet on screen, so the render is exact); `action`, `reward`
 //! and `crashed` describe the step taken *from* that frame.
 
-use crate::atomic_write;
+use files::atomic_write;
 use flappy::agents::Agent;
 use flappy::render::{FRAME_LEN, Frame80, FrameStack, STACK, render80};
 use flappy::{Action, Env, Limits, Pipe, Rules, Scenario, game_seed};

@@ -21,58 +21,7 @@ use burn::prelude::*;
 use flappy::Observation;
 use flappy::render::{FRAME_LEN, FrameStack, STACK};
 use planner::agent::Prior;
-use std::io::Write;
 use std::path::Path;
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced, then
-/// renamed over the target, so a crash never leaves a half-written file.
-pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::other("not a file path"))?;
-    let prefix = format!(".{}.", name.to_string_lossy());
-    remove_stale_temporaries(dir, &prefix);
-    let tmp = dir.join(format!("{prefix}{}.tmp", std::process::id()));
-    let written = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if written.is_err() {
-        // A full disk must not stay full of our half-written copy.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
-}
-
-/// Removes `.NAME.PID.tmp` files that `atomic_write` left for this target when a process was
-/// killed mid-write, unless that process is still running (it may be writing now).
-fn remove_stale_temporaries(dir: &Path, prefix: &str) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let file = entry.file_name();
-        let Some(pid) = file
-            .to_str()
-            .and_then(|f| f.strip_prefix(prefix))
-            .and_then(|rest| rest.strip_suffix(".tmp"))
-            .and_then(|pid| pid.parse::<u32>().ok())
-        else {
-            continue;
-        };
-        let alive = Path::new(&format!("/proc/{pid}")).exists();
-        if pid == std::process::id() || !alive {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
-}
 
 /// The CNN as a planner prior: α ← CNN(φ(s)) each decision, batch of one.
 #[derive(Clone, Debug)]

@@ -251,7 +251,7 @@ pub fn train(
             epochs_done,
             train_loss,
             heldout_loss,
-            git_revision: checkpoint::git_revision(),
+            git_revision: files::git_revision(),
         };
         checkpoint::save(&net, &m, out)?;
         progress.epoch(&LossPoint {

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use flappy::{Limits, Preset, Rules};
+use flappy::{Limits, Rules};
 use std::path::PathBuf;
 
 /// Which game: a preset and an optional TOML overlay.
@@ -24,11 +24,7 @@ pub(crate) struct GameArgs {
 
 impl GameArgs {
     pub(crate) fn rules(&self) -> Result<Rules> {
-        let base = Preset::from_name(&self.preset)?.rules();
-        Ok(match &self.physics {
-            Some(path) => Rules::overlay_file(&base, path)?,
-            None => base,
-        })
+        Ok(Rules::load(&self.preset, self.physics.as_deref())?)
     }
 
     pub(crate) fn limits(&self) -> Limits {

@@ -1,12 +1,15 @@
 //! `pbbot experiment`: the paper's figures, sharded and resumable (see the experiment crate).
 
 use crate::args::{
-    ExperimentArgs, ExperimentCommand, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, MAX_THREADS, MergeArgs,
-    PaperArgs, check_count,
+    ExperimentArgs, ExperimentCommand, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, MergeArgs, PaperArgs,
+    check_count,
 };
+use crate::ui::bar;
 use anyhow::{Result, bail};
-use experiment::{Bars, Reporter, Settings, Shard};
+use experiment::{Reporter, Settings, Shard};
+use indicatif::ProgressBar;
 use std::path::PathBuf;
+use std::sync::Mutex;
 
 fn settings(a: &PaperArgs) -> Settings {
     let mut s = if a.quick {
@@ -73,16 +76,7 @@ fn paper(a: PaperArgs) -> Result<()> {
     let bars = Bars::new(a.quiet);
     let start = std::time::Instant::now();
     let run = || experiment::run(&s, &a.out, shard, &bars);
-    let used = match a.threads {
-        None => run(),
-        Some(n) if n == 0 || n > MAX_THREADS => {
-            bail!("--threads must be between 1 and {}, got {n}", MAX_THREADS)
-        }
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()?
-            .install(run),
-    }?;
+    let used = crate::games::with_threads(a.threads, run)??;
     bars.say(&format!("played in {:.0} s", start.elapsed().as_secs_f64()));
     if shard.count > 1 {
         println!(
@@ -109,5 +103,55 @@ pub(crate) fn run(a: ExperimentArgs) -> Result<()> {
     match a.command {
         ExperimentCommand::Paper(p) => paper(p),
         ExperimentCommand::Merge(m) => merge(m),
+    }
+}
+
+/// The experiment's progress on stderr: one bar per stage.
+struct Bars {
+    bar: Mutex<ProgressBar>,
+    quiet: bool,
+}
+
+impl Bars {
+    /// Visible bars unless `quiet`.
+    fn new(quiet: bool) -> Bars {
+        Bars {
+            bar: Mutex::new(ProgressBar::hidden()),
+            quiet,
+        }
+    }
+
+    fn current(&self) -> std::sync::MutexGuard<'_, ProgressBar> {
+        self.bar.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl Reporter for Bars {
+    fn stage(&self, stage: &str, todo: u64, skipped: bool) {
+        if skipped {
+            self.say(&format!("{stage}: up to date, skipped"));
+            return;
+        }
+        let bar = if self.quiet {
+            ProgressBar::hidden()
+        } else {
+            bar(
+                todo,
+                "{msg:>14} [{bar:30}] {pos}/{len} games {elapsed} (eta {eta})",
+            )
+        };
+        bar.set_message(stage.to_string());
+        *self.current() = bar;
+    }
+    fn cell(&self) {
+        self.current().inc(1);
+    }
+    fn stage_done(&self) {
+        self.current().finish_and_clear();
+    }
+    fn say(&self, line: &str) {
+        if !self.quiet {
+            eprintln!("{line}");
+        }
     }
 }

@@ -2,27 +2,24 @@
 //! periodic atomic checkpoints, resume).
 
 use crate::args::TrainA3cArgs;
-use crate::ui::atomic_write;
 use crate::ui::bar;
 use a3c::checkpoint::{self, Loaded};
 use a3c::conv::PixelNet;
 use a3c::mlp::Mlp;
-use a3c::train::{CURVE_HEADER, CurvePoint, Hooks, Learner, Schedule, TrainState, train};
-use a3c::{Config, Network, ObsKind, features::obs_len};
+use a3c::train::{
+    CURVE_HEADER, CurvePoint, CurveWriter, Hooks, Learner, SaveFn, Schedule, TrainState, train,
+};
+use a3c::{Network, ObsKind, features::obs_len};
 use anyhow::{Result, bail};
-use flappy::{Preset, Rules};
+use flappy::Rules;
 use indicatif::ProgressBar;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Progress bar, CSV rows and checkpoints for one run.
 struct Watcher<N: Network> {
     bar: ProgressBar,
     quiet: bool,
-    csv: String,
-    csv_path: PathBuf,
-    out: PathBuf,
-    config: Config,
-    save: fn(&Learner<N>, &Config, &Path) -> Result<(), a3c::Error>,
+    files: CurveWriter<N>,
 }
 
 impl<N: Network> Hooks<N> for Watcher<N> {
@@ -37,21 +34,18 @@ impl<N: Network> Hooks<N> for Watcher<N> {
         ));
     }
     fn row(&mut self, p: &CurvePoint) {
-        self.csv.push_str(&p.csv());
-        self.csv.push('\n');
         if self.quiet {
             eprintln!("{CURVE_HEADER}\n{}", p.csv());
         }
-        // The curve is rewritten whole each row, so a crash never leaves a torn file.
-        if let Err(e) = atomic_write(&self.csv_path, self.csv.as_bytes()) {
+        if let Err(e) = self.files.push(p) {
             self.bar.println(format!(
                 "warning: cannot write {}: {e}",
-                self.csv_path.display()
+                self.files.csv_path.display()
             ));
         }
     }
     fn checkpoint(&mut self, learner: &Learner<N>) -> Result<(), a3c::Error> {
-        (self.save)(learner, &self.config, &self.out)
+        self.files.checkpoint(learner)
     }
 }
 
@@ -74,7 +68,7 @@ fn train_with<N: Network>(
     a: &TrainA3cArgs,
     rules: &Rules,
     learner: Learner<N>,
-    save: fn(&Learner<N>, &Config, &Path) -> Result<(), a3c::Error>,
+    save: SaveFn<N>,
 ) -> Result<TrainState> {
     let csv_path = a
         .curve
@@ -97,11 +91,7 @@ fn train_with<N: Network>(
     let mut watcher = Watcher {
         bar: progress,
         quiet: a.quiet,
-        csv,
-        csv_path,
-        out: a.out.clone(),
-        config: a.config.clone(),
-        save,
+        files: CurveWriter::new(csv, csv_path, a.out.clone(), a.config.clone(), save),
     };
     let schedule = Schedule {
         log_every: a.log_every,
@@ -109,7 +99,7 @@ fn train_with<N: Network>(
     };
     let learner = train(learner, rules, &a.config, schedule, &mut watcher)?;
     watcher.bar.finish_and_clear();
-    println!("curve in {}", watcher.csv_path.display());
+    println!("curve in {}", watcher.files.csv_path.display());
     Ok(learner.state)
 }
 
@@ -118,11 +108,7 @@ pub(crate) fn run(a: TrainA3cArgs) -> Result<()> {
     if a.log_every == 0 || a.checkpoint_every == 0 {
         bail!("--log-every and --checkpoint-every must be at least 1");
     }
-    let base = Preset::from_name(&a.preset)?.rules();
-    let rules = match &a.physics {
-        Some(p) => Rules::overlay_file(&base, p)?,
-        None => base,
-    };
+    let rules = Rules::load(&a.preset, a.physics.as_deref())?;
     let loaded = if a.resume && a.out.exists() {
         let loaded = checkpoint::load(&a.out)?;
         let meta = loaded.meta();

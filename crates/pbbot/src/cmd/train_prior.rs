@@ -3,8 +3,8 @@
 use crate::args::{OptimizerArg, TrainPriorArgs, check_count};
 use crate::ui::bar;
 use anyhow::{Result, bail};
+use files::atomic_write;
 use indicatif::ProgressBar;
-use prior::atomic_write;
 use prior::dataset::Dataset;
 use prior::train::{LossPoint, OptimizerKind, Progress, TrainConfig, train};
 use std::path::PathBuf;
