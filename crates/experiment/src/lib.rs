@@ -19,6 +19,7 @@ pub mod report;
 mod run;
 pub mod stats;
 mod summary;
+pub mod survival;
 
 pub use error::Error;
 pub use grid::{AgentKind, BudgetKind, Cell, CellMode, CellResult, Settings, Shard, Stage, grid};

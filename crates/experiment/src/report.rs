@@ -1,11 +1,11 @@
 //! Tables, charts and `report.md`: the paper's claims beside our numbers.
 
-use crate::Error;
 use crate::charts::{self, Series};
 use crate::error::{invalid, io_error};
 use crate::grid::{Settings, Stage};
 use crate::run::read_stage;
 use crate::summary::{SettingSummary, summarise};
+use crate::{Error, survival};
 use prior::figure2::{PAPER_CLIMB, PAPER_FALL, PAPER_HOVER_RATE};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -19,14 +19,19 @@ fn write(path: &Path, text: &str) -> Result<PathBuf, Error> {
     Ok(path.to_path_buf())
 }
 
+/// A value that may lie beyond the cap: empty in CSV when it does.
+fn optional(v: Option<f64>) -> String {
+    v.map_or(String::new(), |v| v.to_string())
+}
+
 fn csv_of(rows: &[&SettingSummary]) -> String {
     let mut s = String::from(
-        "stage,agent,mode,budget_kind,budget,games,mean,ci95,median,max,capped,decision_ms,samples_per_decision\n",
+        "stage,agent,mode,budget_kind,budget,games,mean,ci95,median,max,capped,decision_ms,samples_per_decision,rmst,median_survival,median_low,median_high\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{:.4},{:.4},{},{},{},{:.4},{:.1}",
+            "{},{},{},{},{},{},{:.4},{:.4},{},{},{},{:.4},{:.1},{:.4},{},{},{}",
             r.stage.name(),
             r.agent,
             r.mode,
@@ -39,7 +44,11 @@ fn csv_of(rows: &[&SettingSummary]) -> String {
             r.max,
             r.capped,
             r.decision_ms,
-            r.samples_per_decision
+            r.samples_per_decision,
+            r.rmst,
+            optional(r.median_survival),
+            optional(r.median_low),
+            optional(r.median_high),
         );
     }
     s
@@ -121,19 +130,36 @@ fn machine() -> String {
 
 /// "holds" if `a` scored more than every one of `others`; a tie where all reached the score
 /// cap is called what it is.
-fn verdict(a: Option<&SettingSummary>, others: &[Option<&SettingSummary>]) -> &'static str {
-    let Some(a) = a else { return "not run" };
+/// Whether `a` outlives every one of `others`, from the survival tests (log-rank and paired
+/// sign test at 5%; capped games censored), never from comparing capped means.
+fn verdict(a: Option<&SettingSummary>, others: &[Option<&SettingSummary>], cap: u32) -> String {
+    let Some(a) = a else { return "not run".into() };
     let others: Option<Vec<&SettingSummary>> = others.iter().copied().collect();
     let Some(others) = others else {
-        return "not run";
+        return "not run".into();
     };
-    if others.iter().all(|o| a.mean > o.mean) {
+    let tests: Vec<survival::Comparison> = others
+        .iter()
+        .map(|o| survival::compare(&a.lifetimes, &o.lifetimes, f64::from(cap)))
+        .collect();
+    let ps = tests
+        .iter()
+        .map(|c| {
+            format!(
+                "log-rank p = {:.3}, paired p = {:.3}",
+                c.log_rank_p, c.paired_p
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    let word = if tests.iter().all(|c| c.outcome == survival::Outcome::Better) {
         "holds"
-    } else if a.capped == a.games && others.iter().all(|o| o.capped == o.games) {
-        "tie: every game reached the score cap (raise --max-score to separate them)"
-    } else {
+    } else if tests.iter().any(|c| c.outcome == survival::Outcome::Worse) {
         "does not hold"
-    }
+    } else {
+        "cannot tell at this cap"
+    };
+    format!("{word} ({ps})")
 }
 
 fn fmt(r: Option<&SettingSummary>) -> String {
@@ -320,7 +346,7 @@ fn report_text(
         let cnn = find(rows, Stage::Fig3a, "pb-cnn", mode, 1.5);
         let u30 = find(rows, Stage::Fig3a, "pb-uniform", mode, 30.0);
         let u40 = find(rows, Stage::Fig3a, "pb-uniform", mode, 40.0);
-        let verdict = verdict(cnn, &[u30, u40]);
+        let verdict = verdict(cnn, &[u30, u40], settings.max_score);
         let _ = writeln!(
             r,
             "| PB-CNN at ε = 1.5 ms beats PB-Uniform at ε = 30 and 40 ms | {mode} planner: PB-CNN {}; PB-Uniform 30 ms {}, 40 ms {} — **{verdict}** |",
@@ -332,7 +358,7 @@ fn report_text(
     let a3c = rows.iter().find(|r| r.stage == Stage::A3cEval);
     for mode in ["paper", "improved"] {
         let cnn = find(rows, Stage::Fig3a, "pb-cnn", mode, 1.5);
-        let verdict = verdict(cnn, &[a3c]);
+        let verdict = verdict(cnn, &[a3c], settings.max_score);
         let _ = writeln!(
             r,
             "| PB-CNN (ε = 1.5 ms) beats A3C | {mode} planner: PB-CNN {}; A3C (features, greedy) {} — **{verdict}** |",

@@ -3,6 +3,7 @@
 
 use crate::grid::{CellResult, Stage};
 use crate::stats;
+use crate::survival::{self, Lifetime};
 use serde::{Deserialize, Serialize};
 
 /// Summary of one setting's games.
@@ -34,6 +35,24 @@ pub struct SettingSummary {
     pub decision_ms: f64,
     /// Mean plans per decision.
     pub samples_per_decision: f64,
+    /// Restricted mean survival, in pipes, up to the cap (the highest score of a game the cap
+    /// stopped; the best score where none was): the mean a capped run estimates without
+    /// counting capped games as dead.
+    #[serde(default)]
+    pub rmst: f64,
+    /// Kaplan–Meier median survival in pipes (None: more than half the games reached the cap).
+    #[serde(default)]
+    pub median_survival: Option<f64>,
+    /// 95% interval of the median survival, low end.
+    #[serde(default)]
+    pub median_low: Option<f64>,
+    /// 95% interval of the median survival, high end (None: beyond the cap).
+    #[serde(default)]
+    pub median_high: Option<f64>,
+    /// Each game as a survival time, in game order (game k has the same seed in every
+    /// setting, so two settings pair seed by seed).
+    #[serde(default)]
+    pub lifetimes: Vec<Lifetime>,
 }
 
 /// Groups cells by setting (grid order) and summarises each.
@@ -53,6 +72,20 @@ pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
             let (mean, ci95) = stats::mean_ci(&scores);
             let n = v.len() as f64;
             let first = &v[0].cell;
+            let mut by_game = v.clone();
+            by_game.sort_by_key(|c| c.cell.game);
+            let lives: Vec<Lifetime> = by_game
+                .iter()
+                .map(|c| Lifetime {
+                    time: f64::from(c.score),
+                    died: c.crashed,
+                })
+                .collect();
+            let curve = survival::kaplan_meier(&lives);
+            // Capped games all stopped at the cap, above every crash: the best score is the
+            // cap when any game reached it.
+            let cap = lives.iter().map(|l| l.time).fold(0.0, f64::max);
+            let m = survival::median(&curve);
             SettingSummary {
                 stage: first.stage,
                 agent: first.agent.name().into(),
@@ -67,6 +100,11 @@ pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
                 capped: v.iter().filter(|c| !c.crashed).count(),
                 decision_ms: v.iter().map(|c| c.decision_ms).sum::<f64>() / n,
                 samples_per_decision: v.iter().map(|c| c.samples_per_decision).sum::<f64>() / n,
+                rmst: survival::restricted_mean(&curve, cap),
+                median_survival: m.median,
+                median_low: m.lower,
+                median_high: m.upper,
+                lifetimes: lives,
             }
         })
         .collect()
