@@ -1,7 +1,7 @@
 //! `pbbot.Bot`'s native half: an agent that sees positions (a protocol observation or a
 //! `positions` vector) and answers an action, deciding with the GIL released.
 
-use crate::ModelFileError;
+use crate::error::ModelFileError;
 use crate::obs::read_positions;
 use agents::{AgentError, AgentKind, AgentSpec, Models};
 use flappy::agents::Agent;

@@ -7,22 +7,16 @@ use pyo3::prelude::*;
 
 mod bot;
 mod env;
+mod error;
 mod obs;
 mod vector;
-
-pyo3::create_exception!(
-    _native,
-    ModelFileError,
-    pyo3::exceptions::PyOSError,
-    "A model or physics file that cannot be read or is not what it should be."
-);
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::Game>()?;
     m.add_class::<vector::VecGame>()?;
     m.add_class::<bot::NativeBot>()?;
-    m.add("ModelFileError", m.py().get_type::<ModelFileError>())?;
+    m.add("ModelFileError", m.py().get_type::<error::ModelFileError>())?;
     m.add("POSITIONS_LEN", obs::POSITIONS_LEN)?;
     m.add("FEATURES_LEN", a3c::features::FEATURES_LEN)?;
     m.add("MAX_PIPES", flappy::MAX_PIPES)?;

@@ -156,7 +156,7 @@ pub(crate) fn rules_from(preset: &str, physics: Option<&Bound<'_, PyAny>>) -> Py
         }
     };
     Rules::overlay_file(&base, std::path::Path::new(&path)).map_err(|e| match e {
-        flappy::RulesError::Io { .. } => crate::ModelFileError::new_err(e.to_string()),
+        flappy::RulesError::Io { .. } => crate::error::ModelFileError::new_err(e.to_string()),
         other => PyValueError::new_err(other.to_string()),
     })
 }
