@@ -1,0 +1,197 @@
+//! The checks every rule set passes before a game runs: finite, in range, consistent (a gap
+//! the bird fits through, pipes that fit on screen), so a hostile physics file gets one clear
+//! error instead of a game that cannot be played.
+
+use super::{
+    FlapMode, MAX_EXTENT, MAX_FLAP_PATH, MAX_PIPES, PipeSpawn, Rules, RulesError, invalid,
+};
+
+impl Rules {
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), RulesError> {
+        let fields: [(&'static str, f64); 27] = [
+            ("screen_width", self.screen_width),
+            ("screen_height", self.screen_height),
+            ("ground_y", self.ground_y),
+            ("bird_x", self.bird_x),
+            ("bird_width", self.bird_width),
+            ("bird_height", self.bird_height),
+            ("bird_start_y", self.bird_start_y),
+            ("bird_start_velocity", self.bird_start_velocity),
+            ("gravity", self.gravity),
+            ("flap_velocity", self.flap_velocity),
+            ("max_fall_velocity", self.max_fall_velocity),
+            ("flap_min_y", self.flap_min_y),
+            ("flap_noise_std", self.flap_noise_std),
+            ("gravity_noise_std", self.gravity_noise_std),
+            ("pipe_width", self.pipe_width),
+            ("pipe_height", self.pipe_height),
+            ("pipe_gap", self.pipe_gap),
+            ("pipe_speed", self.pipe_speed),
+            ("pipe_spacing", self.pipe_spacing),
+            ("first_pipe_x", self.first_pipe_x),
+            ("spawn_x", self.spawn_x),
+            ("gap_top_min", self.gap_top_min),
+            ("gap_top_max", self.gap_top_max),
+            ("gap_top_step", self.gap_top_step),
+            ("reward_alive", self.reward_alive),
+            ("reward_pipe", self.reward_pipe),
+            ("reward_crash", self.reward_crash),
+        ];
+        for (name, value) in fields {
+            if !value.is_finite() {
+                return Err(invalid(
+                    name,
+                    format!("must be a finite number, got {value}"),
+                ));
+            }
+        }
+        let positive = [
+            ("screen_width", self.screen_width),
+            ("screen_height", self.screen_height),
+            ("bird_width", self.bird_width),
+            ("bird_height", self.bird_height),
+            ("gravity", self.gravity),
+            ("max_fall_velocity", self.max_fall_velocity),
+            ("pipe_width", self.pipe_width),
+            ("pipe_height", self.pipe_height),
+            ("pipe_gap", self.pipe_gap),
+            ("pipe_speed", self.pipe_speed),
+            ("pipe_spacing", self.pipe_spacing),
+            ("gap_top_step", self.gap_top_step),
+        ];
+        for (name, value) in positive {
+            if value <= 0.0 {
+                return Err(invalid(name, format!("must be > 0, got {value}")));
+            }
+        }
+        // Every length and speed within a screen of a sane size (renderers allocate by it).
+        for (name, value) in fields {
+            if value.abs() > MAX_EXTENT {
+                return Err(invalid(
+                    name,
+                    format!("must be within ±{MAX_EXTENT}, got {value}"),
+                ));
+            }
+        }
+        for (name, value) in [
+            ("flap_noise_std", self.flap_noise_std),
+            ("gravity_noise_std", self.gravity_noise_std),
+        ] {
+            if value < 0.0 {
+                return Err(invalid(name, format!("must be >= 0, got {value}")));
+            }
+        }
+        if self.ground_y <= 0.0 || self.ground_y > self.screen_height {
+            return Err(invalid("ground_y", "must lie inside the screen"));
+        }
+        if self.flap_mode == FlapMode::Path {
+            if self.flap_path.is_empty() || self.flap_path.len() > MAX_FLAP_PATH {
+                return Err(invalid(
+                    "flap_path",
+                    format!("a path flap needs 1..={MAX_FLAP_PATH} moves"),
+                ));
+            }
+            if let Some(bad) = self
+                .flap_path
+                .iter()
+                .find(|d| !(d.is_finite() && d.abs() <= MAX_EXTENT))
+            {
+                return Err(invalid(
+                    "flap_path",
+                    format!("moves must be finite numbers within ±{MAX_EXTENT}, got {bad}"),
+                ));
+            }
+            if self.flap_path[0] >= 0.0 {
+                return Err(invalid(
+                    "flap_path",
+                    "the first move must be upwards (negative) so a flap can lift the bird",
+                ));
+            }
+        }
+        if self.flap_velocity >= 0.0 {
+            return Err(invalid(
+                "flap_velocity",
+                format!(
+                    "must be negative (upwards) so a flap can lift the bird, got {}",
+                    self.flap_velocity
+                ),
+            ));
+        }
+        if self.pipe_gap <= self.bird_height {
+            return Err(invalid(
+                "pipe_gap",
+                format!(
+                    "must be taller than the bird ({}), got {}",
+                    self.bird_height, self.pipe_gap
+                ),
+            ));
+        }
+        if self.gap_top_min < 0.0 {
+            return Err(invalid("gap_top_min", "must be >= 0"));
+        }
+        if self.gap_top_max < self.gap_top_min {
+            return Err(invalid("gap_top_max", "must be >= gap_top_min"));
+        }
+        if self.gap_top_max + self.pipe_gap > self.ground_y {
+            return Err(invalid(
+                "pipe_gap",
+                format!(
+                    "gap_top_max + pipe_gap = {} reaches the ground at {}: the gap must fit on screen",
+                    self.gap_top_max + self.pipe_gap,
+                    self.ground_y
+                ),
+            ));
+        }
+        if self.bird_start_y + self.bird_height >= self.ground_y - 1.0 || self.bird_start_y < 0.0 {
+            return Err(invalid(
+                "bird_start_y",
+                "the bird must start on screen above the ground",
+            ));
+        }
+        if self.pipe_spacing < self.pipe_width {
+            return Err(invalid("pipe_spacing", "must be at least pipe_width"));
+        }
+        if self.initial_pipes == 0 || self.initial_pipes as usize > MAX_PIPES {
+            return Err(invalid(
+                "initial_pipes",
+                format!("must be in 1..={MAX_PIPES}"),
+            ));
+        }
+        let on_screen = (((self.spawn_x.max(self.screen_width) + self.pipe_width)
+            / self.pipe_spacing)
+            .ceil() as usize)
+            .saturating_add(2);
+        if on_screen > MAX_PIPES {
+            return Err(invalid(
+                "pipe_spacing",
+                format!("too small: more than {MAX_PIPES} pipes would be on screen"),
+            ));
+        }
+        // The bird must be able to climb from the lowest gap to the highest one between two
+        // pipes: flapping every frame rises |flap_velocity| (a path: its first move) px per
+        // frame (a thrust at least that).
+        let frames_between = (self.pipe_spacing - self.pipe_width) / self.pipe_speed;
+        let (per_frame, field) = match self.flap_mode {
+            FlapMode::Path => (-self.flap_path[0], "flap_path"),
+            _ => (-self.flap_velocity, "flap_velocity"),
+        };
+        let climb = per_frame * frames_between;
+        if climb < self.gap_top_max - self.gap_top_min {
+            return Err(invalid(
+                field,
+                format!(
+                    "a bird flapping every frame climbs only {climb:.1} px between pipes, less than the gap range {}",
+                    self.gap_top_max - self.gap_top_min
+                ),
+            ));
+        }
+        if self.pipe_spawn == PipeSpawn::Recycle && self.spawn_x < self.screen_width {
+            return Err(invalid(
+                "spawn_x",
+                "recycled pipes must reappear off screen (>= screen_width)",
+            ));
+        }
+        Ok(())
+    }
+}
