@@ -30,6 +30,7 @@
 pub mod agent;
 pub mod flappy_sim;
 mod options;
+mod plan;
 pub mod record;
 pub mod sampling;
 mod search;

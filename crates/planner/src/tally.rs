@@ -1,7 +1,7 @@
 //! What the outcomes of a decision say about each first action, and how it chooses.
 
+use crate::plan::{Outcome, Plan};
 use crate::sampling::MAX_ACTIONS;
-use crate::search::{Outcome, Plan};
 use crate::{DecisionRule, Fallback, Options};
 
 /// What the outcomes say about each first action.
