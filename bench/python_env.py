@@ -10,10 +10,11 @@ the Rust decision it wraps. Medians of ``--repeats`` runs each.
 """
 
 import argparse
-import json
 import os
 import statistics
 import time
+
+from results_file import report
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
@@ -126,13 +127,7 @@ def main():
     )
     r["cores"] = os.cpu_count()
     r["repeats"] = a.repeats
-    text = json.dumps(r, indent=2)
-    if a.out:
-        tmp = a.out + ".tmp"
-        with open(tmp, "w") as f:
-            f.write(text + "\n")
-        os.replace(tmp, a.out)
-    print(text)
+    report(r, a.out)
 
 
 if __name__ == "__main__":

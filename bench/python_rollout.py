@@ -11,12 +11,12 @@ pure Python, no numpy, so that an ε of the paper can be placed on pbbot's sampl
 """
 
 import argparse
-import json
-import os
 import random
 import statistics
 import sys
 import time
+
+from results_file import report
 
 # The DQN replica's physics, as pbbot fits it: gravity 1, a flap sets the velocity to -9,
 # terminal speed 10, pipes 52 wide moving 4 px a frame with 100 px gaps.
@@ -79,13 +79,7 @@ def main():
         counts = [decide(eps, rng) for _ in range(n)]
         result[f"plans_eps{eps:g}_median"] = statistics.median(counts)
         result[f"plans_per_ms_eps{eps:g}"] = statistics.median(counts) / eps
-    text = json.dumps(result, indent=2)
-    if a.out:
-        tmp = a.out + ".tmp"
-        with open(tmp, "w") as f:
-            f.write(text + "\n")
-        os.replace(tmp, a.out)
-    print(text)
+    report(result, a.out)
 
 
 if __name__ == "__main__":
