@@ -109,14 +109,52 @@ fn y_top(values: impl Iterator<Item = f64>) -> f64 {
     if m <= 0.0 { 1.0 } else { m * 1.15 }
 }
 
+/// Writes `ticks` (data x values) as labels under the x axis of `chart` (drawn on `root`),
+/// for log axes whose automatic labels would fall between the values played.
+fn draw_ticks<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    ticks: &[f64],
+    tx: impl Fn(f64) -> f64,
+    y0: f64,
+) -> Result<(), Error> {
+    for &t in ticks {
+        let (px, py) = chart.backend_coord(&(tx(t), y0));
+        let label = if t.fract() == 0.0 {
+            format!("{t:.0}")
+        } else {
+            format!("{t}")
+        };
+        let half = (label.chars().count() as i32 * 4).max(4);
+        root.draw(&PathElement::new(
+            vec![(px, py), (px, py + 5)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(err)?;
+        root.draw(&Text::new(label, (px - half, py + 8), (FONT, 14)))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// How a line chart's x axis is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum XAxis<'a> {
+    /// Linear, labels chosen by plotters.
+    Linear,
+    /// Log scale, labelled at exactly these values (those played).
+    Log(&'a [f64]),
+}
+
 fn lines_on<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
     x_label: &str,
     y_label: &str,
     series: &[Series],
-    log_x: bool,
+    axis: XAxis,
 ) -> Result<(), Error> {
+    let log_x = matches!(axis, XAxis::Log(_));
     let tx = |x: f64| if log_x { x.max(1e-9).log10() } else { x };
     let xs: Vec<f64> = series
         .iter()
@@ -142,20 +180,15 @@ fn lines_on<DB: DrawingBackend>(
         .y_label_area_size(60)
         .build_cartesian_2d((x0 - pad)..(x1 + pad), 0.0..top)
         .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .label_style((FONT, 15))
-        .x_label_formatter(&|v| {
-            if log_x {
-                format!("{:.0}", 10f64.powf(*v))
-            } else {
-                format!("{v}")
-            }
-        })
-        .draw()
-        .map_err(err)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_label).y_desc(y_label).label_style((FONT, 15));
+    if log_x {
+        mesh.x_labels(0).disable_x_mesh();
+    }
+    mesh.draw().map_err(err)?;
+    if let XAxis::Log(ticks) = axis {
+        draw_ticks(root, &chart, ticks, tx, 0.0)?;
+    }
     for (i, s) in series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         let pts: Vec<(f64, f64)> = s.points.iter().map(|p| (tx(p.0), p.1)).collect();
@@ -178,19 +211,91 @@ fn lines_on<DB: DrawingBackend>(
     legend(&mut chart, SeriesLabelPosition::UpperLeft)
 }
 
-/// A line chart of means with 95% CI error bars; `log_x` puts x on a log scale.
+/// A line chart of means with 95% CI error bars.
 pub fn line_chart(
     base: &Path,
     title: &str,
     x_label: &str,
     y_label: &str,
     series: &[Series],
-    log_x: bool,
+    axis: XAxis,
 ) -> Result<Vec<PathBuf>, Error> {
     both(
         base,
-        |r| lines_on(r, title, x_label, y_label, series, log_x),
-        |r| lines_on(r, title, x_label, y_label, series, log_x),
+        |r| lines_on(r, title, x_label, y_label, series, axis),
+        |r| lines_on(r, title, x_label, y_label, series, axis),
+    )
+}
+
+/// A Kaplan–Meier curve: its name and (pipes, fraction of games still alive) steps.
+pub type SurvivalCurve = (String, Vec<(f64, f64)>);
+
+fn survival_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    curves: &[SurvivalCurve],
+    cap: f64,
+) -> Result<(), Error> {
+    // log(1 + pipes), so a game lost at the first pipe (0 passed) stays on the chart.
+    let tx = |x: f64| (1.0 + x.max(0.0)).log10();
+    let x1 = tx(cap.max(1.0));
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, (FONT, 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..x1 * 1.03, 0.0..1.05)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("pipes passed (log scale of 1 + pipes)")
+        .y_desc("fraction of games still alive")
+        .label_style((FONT, 15))
+        .x_labels(0)
+        .disable_x_mesh()
+        .draw()
+        .map_err(err)?;
+    let mut ticks: Vec<f64> = [
+        0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0,
+    ]
+    .into_iter()
+    .filter(|t| *t < cap * 0.8)
+    .collect();
+    ticks.push(cap);
+    draw_ticks(root, &chart, &ticks, tx, 0.0)?;
+    for (i, (name, steps)) in curves.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        // A step function: level until the next death time, then the drop.
+        let mut pts = vec![(tx(0.0), 1.0)];
+        let mut level = 1.0;
+        for &(t, s) in steps {
+            pts.push((tx(t), level));
+            pts.push((tx(t), s));
+            level = s;
+        }
+        pts.push((tx(cap), level));
+        chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(err)?
+            .label(name.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    legend(&mut chart, SeriesLabelPosition::LowerLeft)
+}
+
+/// Kaplan–Meier survival curves against pipes passed, log x, up to `cap`.
+pub fn survival_chart(
+    base: &Path,
+    title: &str,
+    curves: &[SurvivalCurve],
+    cap: f64,
+) -> Result<Vec<PathBuf>, Error> {
+    both(
+        base,
+        |r| survival_on(r, title, curves, cap),
+        |r| survival_on(r, title, curves, cap),
     )
 }
 

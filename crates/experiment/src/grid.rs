@@ -12,10 +12,15 @@ use std::path::PathBuf;
 pub struct Settings {
     /// Games per setting (the paper: 10).
     pub games: u64,
-    /// Games end (truncated) after this many pipes.
+    /// Games end (truncated) after this many pipes (every stage but the ε rows).
     pub max_score: u32,
     /// ε values of Fig. 3(a), in ms.
     pub epsilons_ms: Vec<f64>,
+    /// The cap of each ε row, in the order of `epsilons_ms` (empty: `max_score` for all). A
+    /// game at ε ms costs ~36·ε ms a pipe, so the long budgets get low caps to keep the run
+    /// affordable; comparisons across rows are made at the lower cap.
+    #[serde(default)]
+    pub epsilon_caps: Vec<u32>,
     /// N values of Fig. 3(a′).
     pub sample_budgets: Vec<u64>,
     /// Run seed; game k of every setting uses `game_seed(seed, k)`, so settings are paired.
@@ -42,9 +47,11 @@ impl Settings {
     pub fn paper() -> Settings {
         Settings {
             games: 20,
-            max_score: 20,
+            max_score: 1000,
             epsilons_ms: vec![1.5, 5.0, 10.0, 20.0, 30.0, 40.0],
-            sample_budgets: vec![16, 64, 256, 1024],
+            // About 10 s of decisions per game at the cap on one core for every row.
+            epsilon_caps: vec![200, 50, 25, 12, 8, 6],
+            sample_budgets: vec![1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024],
             seed: 0,
             preset: "dqn".into(),
             prior: "models/prior-default.safetensors".into(),
@@ -59,6 +66,7 @@ impl Settings {
         Settings {
             games: 2,
             max_score: 2,
+            epsilon_caps: Vec::new(),
             sample_budgets: vec![16, 64],
             a3c_frames: 200_000,
             ..Settings::paper()
@@ -76,11 +84,35 @@ impl Settings {
         {
             return Err(invalid!("every ε must be a positive number of ms"));
         }
+        if !self.epsilon_caps.is_empty() && self.epsilon_caps.len() != self.epsilons_ms.len() {
+            return Err(invalid!(
+                "{} ε caps for {} ε values: give one cap per ε",
+                self.epsilon_caps.len(),
+                self.epsilons_ms.len()
+            ));
+        }
+        if self.epsilon_caps.contains(&0) {
+            return Err(invalid!("every ε cap must be at least 1 pipe"));
+        }
         if self.sample_budgets.contains(&0) {
             return Err(invalid!("every sample budget must be at least 1"));
         }
         Preset::from_name(&self.preset).map_err(|e| invalid!("{e}"))?;
         Ok(())
+    }
+
+    /// The pipe count at which `cell`'s game stops.
+    pub fn cap(&self, cell: &Cell) -> u32 {
+        if cell.stage == Stage::Fig3a && cell.budget_kind == BudgetKind::Millis {
+            let row = self
+                .epsilons_ms
+                .iter()
+                .position(|e| (e - cell.budget).abs() < 1e-12);
+            if let Some(cap) = row.and_then(|i| self.epsilon_caps.get(i)) {
+                return *cap;
+            }
+        }
+        self.max_score
     }
 
     pub(crate) fn rules(&self) -> Rules {
@@ -94,17 +126,17 @@ impl Settings {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stage {
+    /// Fig. 3(a′): survival against N, the machine-independent axis (played first).
+    Fig3aSamples,
     /// Fig. 3(a): score against ε.
     Fig3a,
-    /// Fig. 3(a′): score against N.
-    Fig3aSamples,
-    /// A3C's greedy games for Fig. 3(c).
+    /// A3C's games (greedy and sampling) for Fig. 3(c).
     A3cEval,
 }
 
 impl Stage {
-    /// Every stage with cells.
-    pub const ALL: [Stage; 3] = [Stage::Fig3a, Stage::Fig3aSamples, Stage::A3cEval];
+    /// Every stage with cells, in the order they run.
+    pub const ALL: [Stage; 3] = [Stage::Fig3aSamples, Stage::Fig3a, Stage::A3cEval];
 
     /// File stem.
     pub fn name(self) -> &'static str {
@@ -124,8 +156,10 @@ pub enum AgentKind {
     PbCnn,
     /// The planner with α = 1.
     PbUniform,
-    /// The A3C baseline, greedy.
+    /// The A3C baseline, greedy (argmax π).
     A3c,
+    /// The A3C baseline sampling its actions from π, as it trained.
+    A3cSampling,
 }
 
 impl AgentKind {
@@ -135,6 +169,7 @@ impl AgentKind {
             AgentKind::PbCnn => "pb-cnn",
             AgentKind::PbUniform => "pb-uniform",
             AgentKind::A3c => "a3c",
+            AgentKind::A3cSampling => "a3c-sampling",
         }
     }
 
@@ -143,7 +178,7 @@ impl AgentKind {
         match self {
             AgentKind::PbCnn => agents::AgentKind::PbCnn,
             AgentKind::PbUniform => agents::AgentKind::PbUniform,
-            AgentKind::A3c => agents::AgentKind::A3c,
+            AgentKind::A3c | AgentKind::A3cSampling => agents::AgentKind::A3c,
         }
     }
 }
@@ -280,13 +315,6 @@ pub fn grid(settings: &Settings) -> Vec<Cell> {
     };
     for agent in planners {
         for mode in modes {
-            for &eps in &settings.epsilons_ms {
-                push(Stage::Fig3a, agent, mode, BudgetKind::Millis, eps);
-            }
-        }
-    }
-    for agent in planners {
-        for mode in modes {
             for &n in &settings.sample_budgets {
                 push(
                     Stage::Fig3aSamples,
@@ -298,13 +326,22 @@ pub fn grid(settings: &Settings) -> Vec<Cell> {
             }
         }
     }
-    push(
-        Stage::A3cEval,
-        AgentKind::A3c,
-        CellMode::NotPlanning,
-        BudgetKind::NoBudget,
-        0.0,
-    );
+    for agent in planners {
+        for mode in modes {
+            for &eps in &settings.epsilons_ms {
+                push(Stage::Fig3a, agent, mode, BudgetKind::Millis, eps);
+            }
+        }
+    }
+    for agent in [AgentKind::A3c, AgentKind::A3cSampling] {
+        push(
+            Stage::A3cEval,
+            agent,
+            CellMode::NotPlanning,
+            BudgetKind::NoBudget,
+            0.0,
+        );
+    }
     cells
 }
 

@@ -15,14 +15,16 @@ pub mod charts;
 mod error;
 pub mod gif;
 mod grid;
+pub mod oracle;
 pub mod report;
 mod run;
 pub mod stats;
 mod summary;
 pub mod survival;
+pub mod worth;
 
 pub use error::Error;
 pub use grid::{AgentKind, BudgetKind, Cell, CellMode, CellResult, Settings, Shard, Stage, grid};
-pub use report::finish;
+pub use report::{finish, write_oracle};
 pub use run::{Reporter, StageFile, fingerprint_bytes, merge, read_stage, run, stage_fingerprint};
 pub use summary::{SettingSummary, summarise};

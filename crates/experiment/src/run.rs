@@ -41,10 +41,15 @@ pub fn stage_fingerprint(stage: Stage, settings: &Settings) -> String {
         Stage::Fig3a | Stage::Fig3aSamples => file_fingerprint(&settings.prior),
         Stage::A3cEval => file_fingerprint(&settings.a3c_model),
     };
+    let caps: Vec<u32> = grid(settings)
+        .iter()
+        .filter(|c| c.stage == stage)
+        .map(|c| settings.cap(c))
+        .collect();
     let inputs = serde_json::json!({
         "stage": stage.name(),
         "cells": cells,
-        "max_score": settings.max_score,
+        "caps": caps,
         "seed": settings.seed,
         "preset": settings.preset,
         "model": model,
@@ -99,6 +104,7 @@ struct Players {
 impl Players {
     fn agent(&self, cell: &Cell) -> Result<Box<dyn Agent>, Error> {
         let mut spec = agents::AgentSpec::new(cell.agent.kind());
+        spec.sample = cell.agent == crate::grid::AgentKind::A3cSampling;
         if spec.kind.is_planner() {
             let mode = match cell.mode {
                 CellMode::Paper => Mode::Paper,
@@ -136,7 +142,7 @@ pub trait Reporter: Sync {
 fn play_cell(players: &Players, settings: &Settings, cell: &Cell) -> Result<CellResult, Error> {
     let mut agent = players.agent(cell)?;
     let limits = Limits {
-        max_score: Some(settings.max_score),
+        max_score: Some(settings.cap(cell)),
         max_frames: None,
     };
     let seed = game_seed(settings.seed, cell.game);

@@ -1,7 +1,7 @@
 //! Per-setting summaries of finished stages and [`finish`](crate::finish), which writes the
 //! tables, charts and report.
 
-use crate::grid::{CellResult, Stage};
+use crate::grid::{CellResult, Settings, Stage};
 use crate::stats;
 use crate::survival::{self, Lifetime};
 use serde::{Deserialize, Serialize};
@@ -21,6 +21,9 @@ pub struct SettingSummary {
     pub budget: f64,
     /// Games.
     pub games: usize,
+    /// The pipe count its games stopped at.
+    #[serde(default)]
+    pub cap: u32,
     /// Mean score.
     pub mean: f64,
     /// 95% CI half-width.
@@ -56,7 +59,7 @@ pub struct SettingSummary {
 }
 
 /// Groups cells by setting (grid order) and summarises each.
-pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
+pub fn summarise(settings: &Settings, cells: &[CellResult]) -> Vec<SettingSummary> {
     let mut groups: Vec<(String, Vec<&CellResult>)> = Vec::new();
     for c in cells {
         let key = format!("{}/{}", c.cell.stage.name(), c.cell.setting());
@@ -82,9 +85,7 @@ pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
                 })
                 .collect();
             let curve = survival::kaplan_meier(&lives);
-            // Capped games all stopped at the cap, above every crash: the best score is the
-            // cap when any game reached it.
-            let cap = lives.iter().map(|l| l.time).fold(0.0, f64::max);
+            let cap = settings.cap(first);
             let m = survival::median(&curve);
             SettingSummary {
                 stage: first.stage,
@@ -93,6 +94,7 @@ pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
                 budget_kind: first.budget_kind.name().to_string(),
                 budget: first.budget,
                 games: v.len(),
+                cap,
                 mean,
                 ci95,
                 median: stats::median(&scores),
@@ -100,7 +102,7 @@ pub fn summarise(cells: &[CellResult]) -> Vec<SettingSummary> {
                 capped: v.iter().filter(|c| !c.crashed).count(),
                 decision_ms: v.iter().map(|c| c.decision_ms).sum::<f64>() / n,
                 samples_per_decision: v.iter().map(|c| c.samples_per_decision).sum::<f64>() / n,
-                rmst: survival::restricted_mean(&curve, cap),
+                rmst: survival::restricted_mean(&curve, f64::from(cap)),
                 median_survival: m.median,
                 median_low: m.lower,
                 median_high: m.upper,

@@ -192,9 +192,29 @@ pub struct Paired {
     pub p: f64,
 }
 
+/// `lives` as a run stopped at `cap` would have seen them: a game still alive at `cap` is
+/// censored there. Settings played to different caps are compared at the lower one.
+pub fn censor_at(lives: &[Lifetime], cap: f64) -> Vec<Lifetime> {
+    lives
+        .iter()
+        .map(|l| {
+            if l.time >= cap {
+                Lifetime {
+                    time: cap,
+                    died: false,
+                }
+            } else {
+                *l
+            }
+        })
+        .collect()
+}
+
 /// How a setting `a` compares with `b` at the 5% level, from the log-rank test and the paired
-/// sign test (either may decide; the restricted means give the direction).
+/// sign test (either may decide; the restricted means give the direction). Both are first
+/// censored at `cap` (the lower of their caps when they differ).
 pub fn compare(a: &[Lifetime], b: &[Lifetime], cap: f64) -> Comparison {
+    let (a, b) = (&censor_at(a, cap)[..], &censor_at(b, cap)[..]);
     let (_, log_rank_p) = log_rank(a, b);
     let paired = (a.len() == b.len()).then(|| paired_sign_test(a, b));
     let paired_p = paired.map_or(1.0, |p| p.p);

@@ -77,6 +77,7 @@ fn tiny(dir: &Path) -> Settings {
         games: 3,
         max_score: 1,
         epsilons_ms: vec![],
+        epsilon_caps: vec![],
         sample_budgets: vec![8, 16],
         seed: 9,
         preset: "dqn".into(),
@@ -239,7 +240,8 @@ fn cells_are_written_as_before_and_a_mistyped_mode_is_an_error() {
     let cells = grid(&settings);
     let planner = serde_json::to_value(&cells[0]).unwrap();
     assert_eq!(planner["mode"], "paper");
-    assert_eq!(planner["budget_kind"], "eps");
+    // The machine-independent N stage comes first.
+    assert_eq!(planner["budget_kind"], "samples");
     let a3c = serde_json::to_value(cells.last().unwrap()).unwrap();
     assert_eq!(
         (&a3c["mode"], &a3c["budget_kind"]),
@@ -257,4 +259,55 @@ fn cells_are_written_as_before_and_a_mistyped_mode_is_an_error() {
         .unwrap()
         .replace("\"paper\"", "\"papr\"");
     assert!(serde_json::from_str::<experiment::Cell>(&typo).is_err());
+}
+
+#[test]
+fn each_epsilon_row_has_its_own_cap_and_bad_caps_are_refused() {
+    let base = temp("caps");
+    let settings = Settings {
+        epsilons_ms: vec![1.5, 5.0],
+        epsilon_caps: vec![3, 7],
+        ..tiny(&base)
+    };
+    let cells = grid(&settings);
+    let caps: Vec<(String, u32)> = cells
+        .iter()
+        .filter(|c| c.game == 0 && c.agent == experiment::AgentKind::PbUniform)
+        .map(|c| (c.setting(), settings.cap(c)))
+        .collect();
+    for (setting, cap) in &caps {
+        let expected = if setting.ends_with("eps1.5") {
+            3
+        } else if setting.ends_with("eps5") {
+            7
+        } else {
+            settings.max_score
+        };
+        assert_eq!(*cap, expected, "{setting}");
+    }
+    assert!(caps.iter().any(|(s, _)| s.ends_with("eps5")));
+    // Both A3C players are in the grid.
+    let a3c: Vec<_> = cells.iter().filter(|c| c.stage == Stage::A3cEval).collect();
+    assert_eq!(a3c.len() as u64, 2 * settings.games);
+    // The caps decide the numbers, so they are in the stage's fingerprint.
+    let other = Settings {
+        epsilon_caps: vec![3, 8],
+        ..settings.clone()
+    };
+    assert_ne!(
+        experiment::stage_fingerprint(Stage::Fig3a, &settings),
+        experiment::stage_fingerprint(Stage::Fig3a, &other)
+    );
+    assert_eq!(
+        experiment::stage_fingerprint(Stage::Fig3aSamples, &settings),
+        experiment::stage_fingerprint(Stage::Fig3aSamples, &other)
+    );
+    for bad in [vec![3], vec![3, 0]] {
+        let s = Settings {
+            epsilon_caps: bad,
+            ..settings.clone()
+        };
+        let e = run(&s, &base.join("bad"), Shard::all(), &Quiet).unwrap_err();
+        assert!(e.to_string().contains("cap"), "{e}");
+    }
 }

@@ -400,6 +400,13 @@ impl Env {
         self.bird_velocity
     }
 
+    /// With a path flap: the index of the next move of the path under way (None: no path under
+    /// way). With the bird's height and velocity it is all an action changes, so an exact
+    /// search over futures (the experiment's oracle) keys states by the three.
+    pub fn path_step(&self) -> Option<usize> {
+        self.path_step
+    }
+
     /// True once the game has terminated or been truncated.
     pub fn is_over(&self) -> bool {
         self.done

@@ -15,6 +15,41 @@ pub(crate) enum ExperimentCommand {
     Paper(PaperArgs),
     /// Combine the folders of `--shard` runs and write the tables, charts and report.
     Merge(MergeArgs),
+    /// Decision accuracy against an exact oracle: record mid-game states, search every future
+    /// of each first action, and count each planner variant's wrong and fatal decisions per N
+    /// (oracle.json; the next `paper` or `merge` adds it to the report).
+    Oracle(OracleArgs),
+}
+
+#[derive(Args)]
+pub(crate) struct OracleArgs {
+    /// A pipeline check in seconds: 24 states, N = 4 and 64.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output folder (the experiment's, so its report includes the study).
+    #[arg(long, default_value = "results/paper")]
+    pub out: PathBuf,
+    /// Decision states to record [default: 1000, quick: 24].
+    #[arg(long)]
+    pub states: Option<usize>,
+    /// Frames the oracle looks ahead (a decision is fatal if its action cannot last them).
+    #[arg(long, default_value_t = 90)]
+    pub horizon: usize,
+    /// N values, comma-separated [default: 1,2,4,…,1024; quick: 4,64].
+    #[arg(long, value_delimiter = ',')]
+    pub samples: Option<Vec<u64>>,
+    /// Run seed (game k of the recording has seed game_seed(seed, k)).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// PB-CNN's prior (the variants with the CNN's α).
+    #[arg(long, default_value = super::DEFAULT_PRIOR)]
+    pub prior: PathBuf,
+    /// Worker threads (default: all cores; the numbers do not depend on it).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 #[derive(Args)]
@@ -28,13 +63,17 @@ pub(crate) struct PaperArgs {
     /// Games per setting [default: 20, quick: 2].
     #[arg(long)]
     pub games: Option<u64>,
-    /// Games end after this many pipes [default: 20, quick: 2].
+    /// Games end after this many pipes, in every stage but the ε rows [default: 1000, quick: 2].
     #[arg(long)]
     pub max_score: Option<u32>,
     /// ε values in ms, comma-separated [default: 1.5,5,10,20,30,40].
     #[arg(long, value_delimiter = ',')]
     pub epsilons: Option<Vec<f64>>,
-    /// N values, comma-separated [default: 16,64,256,1024; quick: 16,64].
+    /// The cap of each ε row, one per ε, comma-separated [default: 200,50,25,12,8,6 (about 10 s
+    /// of decisions per game); with --epsilons or --max-score or quick: --max-score for all].
+    #[arg(long, value_delimiter = ',')]
+    pub epsilon_caps: Option<Vec<u32>>,
+    /// N values, comma-separated [default: 1,2,4,…,1024 (powers of two); quick: 16,64].
     #[arg(long, value_delimiter = ',')]
     pub samples: Option<Vec<u64>>,
     /// Run seed.

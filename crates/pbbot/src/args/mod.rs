@@ -9,7 +9,7 @@ mod serve;
 mod watch;
 
 pub(crate) use agent::AgentArgs;
-pub(crate) use experiment::{ExperimentArgs, ExperimentCommand, MergeArgs, PaperArgs};
+pub(crate) use experiment::{ExperimentArgs, ExperimentCommand, MergeArgs, OracleArgs, PaperArgs};
 pub(crate) use game::GameArgs;
 pub(crate) use learn::{CollectArgs, OptimizerArg, PriorArgs, TrainA3cArgs, TrainPriorArgs};
 pub(crate) use play::{BenchArgs, DemoArgs, EvalArgs, FitArgs, PlayArgs, RulesArgs};

@@ -1,8 +1,8 @@
 //! `pbbot experiment`: the paper's figures, sharded and resumable (see the experiment crate).
 
 use crate::args::{
-    ExperimentArgs, ExperimentCommand, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, MergeArgs, PaperArgs,
-    check_count,
+    ExperimentArgs, ExperimentCommand, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, MergeArgs, OracleArgs,
+    PaperArgs, check_count,
 };
 use crate::ui::bar;
 use anyhow::{Result, bail};
@@ -20,11 +20,17 @@ fn settings(a: &PaperArgs) -> Settings {
     if let Some(g) = a.games {
         s.games = g;
     }
+    // The default caps belong to the default ε values and cap.
     if let Some(m) = a.max_score {
         s.max_score = m;
+        s.epsilon_caps.clear();
     }
     if let Some(e) = &a.epsilons {
         s.epsilons_ms = e.clone();
+        s.epsilon_caps.clear();
+    }
+    if let Some(c) = &a.epsilon_caps {
+        s.epsilon_caps = c.clone();
     }
     if let Some(n) = &a.samples {
         s.sample_budgets = n.clone();
@@ -99,10 +105,65 @@ fn merge(a: MergeArgs) -> Result<()> {
     Ok(())
 }
 
+fn oracle(a: OracleArgs) -> Result<()> {
+    let mut s = if a.quick {
+        experiment::oracle::OracleSettings::quick()
+    } else {
+        experiment::oracle::OracleSettings::paper()
+    };
+    if let Some(n) = a.states {
+        check_count("--states", n as u64, 100_000)?;
+        s.states = n;
+    }
+    if let Some(n) = &a.samples {
+        for &x in n {
+            check_count("--samples", x, MAX_BUDGET_SAMPLES)?;
+        }
+        s.sample_budgets = n.clone();
+    }
+    s.horizon = a.horizon;
+    s.seed = a.seed;
+    s.prior = a.prior.clone();
+    let bars = Bars::new(a.quiet);
+    let start = std::time::Instant::now();
+    let file = crate::games::with_threads(a.threads, || experiment::oracle::study(&s, &bars))??;
+    let path = experiment::oracle::save(&file, &a.out)?;
+    let written = experiment::write_oracle(&file, &a.out)?;
+    println!(
+        "{} states from {} games ({} decisive) in {:.0} s: wrote {} and {}",
+        file.states,
+        file.games,
+        file.decisive,
+        start.elapsed().as_secs_f64(),
+        path.display(),
+        written
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "{:<34} {:>6} {:>8} {:>8} {:>10}  (all states)",
+        "variant", "N", "wrong", "fatal", "fell back"
+    );
+    for r in file.rows.iter().filter(|r| r.states_of == "all") {
+        println!(
+            "{:<34} {:>6} {:>7.1}% {:>7.1}% {:>9.1}%",
+            r.variant,
+            r.samples,
+            100.0 * r.wrong_rate(),
+            100.0 * r.fatal_rate(),
+            100.0 * r.fell_back as f64 / r.states.max(1) as f64
+        );
+    }
+    Ok(())
+}
+
 pub(crate) fn run(a: ExperimentArgs) -> Result<()> {
     match a.command {
         ExperimentCommand::Paper(p) => paper(p),
         ExperimentCommand::Merge(m) => merge(m),
+        ExperimentCommand::Oracle(o) => oracle(o),
     }
 }
 
