@@ -24,7 +24,7 @@ fn ensure_font() {
 }
 
 /// Colours of successive series.
-const PALETTE: [RGBColor; 8] = [
+const PALETTE: [RGBColor; 14] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -33,6 +33,12 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+    RGBColor(0, 0, 128),
+    RGBColor(128, 0, 0),
+    RGBColor(0, 100, 0),
+    RGBColor(255, 20, 147),
 ];
 
 /// A line with error bars: (x, mean, CI half-width) points.
@@ -307,7 +313,7 @@ fn bars_on<DB: DrawingBackend>(
 ) -> Result<(), Error> {
     let n = bars.len().max(1) as f64;
     // Head room for the legend above the tallest bar.
-    let top = y_top(bars.iter().map(|b| b.1 + b.2)) * 1.6;
+    let top = y_top(bars.iter().map(|b| b.1 + b.2)) * (1.3 + 0.08 * n);
     let mut chart = ChartBuilder::on(root)
         .caption(title, (FONT, 24))
         .margin(15)

@@ -36,10 +36,18 @@ pub struct Settings {
     /// Human games recorded by `pbbot watch` (JSON lines); used in Fig. 3(c) when present.
     #[serde(default = "default_humans")]
     pub humans: PathBuf,
+    /// Plain-Python plans per ε (`bench/python_rollout.py`), which place the paper's ε on
+    /// the N axis; the report skips that comparison when the file is absent.
+    #[serde(default = "default_python_rollout")]
+    pub python_rollout: PathBuf,
 }
 
 fn default_humans() -> PathBuf {
     "results/humans.jsonl".into()
+}
+
+fn default_python_rollout() -> PathBuf {
+    "results/python-rollout.json".into()
 }
 
 impl Settings {
@@ -58,6 +66,7 @@ impl Settings {
             a3c_model: "models/a3c-features.safetensors".into(),
             a3c_frames: 120_000_000,
             humans: default_humans(),
+            python_rollout: default_python_rollout(),
         }
     }
 

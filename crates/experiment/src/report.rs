@@ -258,7 +258,7 @@ pub fn write_all(
     let mut bars: Vec<charts::Bar> = Vec::new();
     let mut bar = |label: String, r: Option<&SettingSummary>| {
         if let Some(r) = r {
-            bars.push((format!("{label}, cap {}", r.cap), r.mean, r.ci95));
+            bars.push((format!("{label} [cap {}]", r.cap), r.mean, r.ci95));
         }
     };
     for mode in ["paper", "improved"] {
@@ -272,6 +272,12 @@ pub fn write_all(
                 find(rows, Stage::Fig3a, "pb-uniform", mode, e),
             );
         }
+    }
+    for (mode, agent, n, eps) in python_rows(settings) {
+        bar(
+            format!("{agent} N={n} (≈ {eps} ms in Python; {mode})"),
+            find(rows, Stage::Fig3aSamples, agent, mode, n),
+        );
     }
     bar("A3C (features, greedy)".into(), a3c);
     bar("A3C (features, sampling)".into(), a3c_sampling);
@@ -394,6 +400,39 @@ fn report_text(
             fmt(u30),
             fmt(u40)
         );
+    }
+    if let Some(py) = python_plans(&settings.python_rollout) {
+        let ns: Vec<f64> = settings.sample_budgets.iter().map(|&n| n as f64).collect();
+        let at = |eps: f64| -> Option<(f64, f64)> {
+            let plans = py.iter().find(|(e, _)| (*e - eps).abs() < 1e-9)?.1;
+            Some((plans, nearest_n(&ns, plans)?))
+        };
+        if let (Some(c), Some(u30), Some(u40)) = (at(1.5), at(30.0), at(40.0)) {
+            let axis = |(plans, n): (f64, f64)| {
+                if plans > n * 1.5 {
+                    format!("{plans:.0} plans, beyond the axis: N = {n}")
+                } else {
+                    format!("{plans:.0} plans ≈ N = {n}")
+                }
+            };
+            for mode in ["paper", "improved"] {
+                let cnn = find(rows, Stage::Fig3aSamples, "pb-cnn", mode, c.1);
+                let a = find(rows, Stage::Fig3aSamples, "pb-uniform", mode, u30.1);
+                let b = find(rows, Stage::Fig3aSamples, "pb-uniform", mode, u40.1);
+                let verdict = verdict(cnn, &[a, b]);
+                let _ = writeln!(
+                    r,
+                    "| the same on the N axis: ε as the plans plain Python draws in it here (`{}`; 1.5 ms: {}; 30 ms: {}; 40 ms: {}) | {mode} planner: PB-CNN {}; PB-Uniform {}, {} — **{verdict}** |",
+                    settings.python_rollout.display(),
+                    axis(c),
+                    axis(u30),
+                    axis(u40),
+                    fmt(cnn),
+                    fmt(a),
+                    fmt(b)
+                );
+            }
+        }
     }
     let a3c = rows
         .iter()
@@ -691,6 +730,15 @@ fn survival_charts(
             }
         }
     }
+    for (mode, agent, n, eps) in python_rows(settings) {
+        if let Some(r) = find(rows, Stage::Fig3aSamples, agent, mode, n) {
+            cap = cap.max(r.cap);
+            curves.push(curve(
+                r,
+                format!("{agent} N = {n} (≈ {eps} ms in Python), {mode}"),
+            ));
+        }
+    }
     written.extend(charts::survival_chart(
         &out.join("survival_fig3c"),
         "Fig. 3(c) players as survival curves",
@@ -970,4 +1018,48 @@ fn oracle_text(r: &mut String, o: &OracleFile) {
             .join(", ")
     );
     let _ = writeln!(r, "![wrong decisions against N](oracle.png)\n");
+}
+
+/// (ε ms, median plans) from `bench/python_rollout.py`'s JSON (None if absent or unreadable).
+fn python_plans(path: &Path) -> Option<Vec<(f64, f64)>> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let out: Vec<(f64, f64)> = [(1.5, "1.5"), (30.0, "30"), (40.0, "40")]
+        .into_iter()
+        .filter_map(|(e, key)| {
+            let plans = v.get(format!("plans_eps{key}_median"))?.as_f64()?;
+            (plans.is_finite() && plans > 0.0).then_some((e, plans))
+        })
+        .collect();
+    (!out.is_empty()).then_some(out)
+}
+
+/// The N of the axis closest to `plans` on a log scale.
+fn nearest_n(ns: &[f64], plans: f64) -> Option<f64> {
+    ns.iter().copied().filter(|n| *n > 0.0).min_by(|a, b| {
+        (a.ln() - plans.ln())
+            .abs()
+            .total_cmp(&(b.ln() - plans.ln()).abs())
+    })
+}
+
+/// Fig. 3(c)'s planners on the N axis: (mode, agent, N, ε it stands for) with ε placed by the
+/// plain-Python plan rate (PB-CNN at 1.5 ms, PB-Uniform at 40 ms); empty without that file.
+fn python_rows(settings: &Settings) -> Vec<(&'static str, &'static str, f64, f64)> {
+    let Some(py) = python_plans(&settings.python_rollout) else {
+        return Vec::new();
+    };
+    let ns: Vec<f64> = settings.sample_budgets.iter().map(|&n| n as f64).collect();
+    let mut out = Vec::new();
+    for mode in ["paper", "improved"] {
+        for (agent, eps) in [("pb-cnn", 1.5), ("pb-uniform", 40.0)] {
+            if let Some(n) = py
+                .iter()
+                .find(|(e, _)| (*e - eps).abs() < 1e-9)
+                .and_then(|(_, plans)| nearest_n(&ns, *plans))
+            {
+                out.push((mode, agent, n, eps));
+            }
+        }
+    }
+    out
 }

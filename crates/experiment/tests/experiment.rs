@@ -85,6 +85,7 @@ fn tiny(dir: &Path) -> Settings {
         a3c_model: dir.join("a3c.safetensors"),
         a3c_frames: 3_000,
         humans: dir.join("humans.jsonl"),
+        python_rollout: dir.join("python-rollout.json"),
     }
 }
 
