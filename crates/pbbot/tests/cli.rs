@@ -130,6 +130,17 @@ fn bad_flags_and_files_are_one_line_errors() {
     fails_with(&["eval", "--threads", "100000"], "--threads");
     fails_with(&["experiment", "paper", "--threads", "100000"], "--threads");
     fails_with(
+        &["experiment", "paper", "--epsilon-caps", "5,6"],
+        "2 ε caps for 6 ε values",
+    );
+    fails_with(
+        &["experiment", "paper", "--epsilon-caps", "1,1,1,1,1,0"],
+        "every ε cap must be at least 1",
+    );
+    fails_with(&["experiment", "oracle", "--horizon", "0"], "--horizon");
+    fails_with(&["experiment", "oracle", "--samples", "0"], "--samples");
+    fails_with(&["experiment", "oracle", "--states", "0"], "--states");
+    fails_with(
         &["serve", "--stdio", "--agent", "pb-cnn"],
         "cannot run pb-cnn",
     );
