@@ -161,14 +161,47 @@ fn aims(bands: &[Band], beyond: (f64, f64), rise: f64, window: usize) -> Vec<(f6
 /// few frames plans with more room and one fitted from many with its noise alone.
 fn height_spread(model: &FittedModel, t: f64) -> f64 {
     let known = |e: &Estimate| {
-        let se = e.std_error();
-        if se.is_finite() { se } else { 0.0 }
+        if e.n == 0 {
+            0.0
+        } else {
+            cautious_std(e) / (e.n as f64).sqrt()
+        }
     };
-    let flap = model.flap.gamma.std * t;
-    let gravity = model.idle.gamma.std * (t * t * t / 3.0).sqrt();
+    let flap = cautious_std(&model.flap.gamma) * t;
+    let gravity = cautious_std(&model.idle.gamma) * (t * t * t / 3.0).sqrt();
     let flap_mean = known(&model.flap.gamma) * t;
     let gravity_mean = known(&model.idle.gamma) * t * (t + 1.0) / 2.0;
     (flap * flap + gravity * gravity + flap_mean * flap_mean + gravity_mean * gravity_mean).sqrt()
+}
+
+/// The noise's sd as large as its samples allow: the 99% upper bound of σ from the sample sd
+/// of n draws ((n−1)s²/σ² is χ² with n−1 degrees of freedom). A sd from a handful of flaps can
+/// be far below the truth — three flaps of σ = 0.3 came out at s = 0.03 in a test game, which
+/// then flapped into a pipe — while the bound is ~1.2 s at 100 samples and → s with many; a
+/// noise never seen (s = 0, or fewer than two samples) stays 0.
+fn cautious_std(e: &Estimate) -> f64 {
+    if e.n < 2 || e.std.is_nan() || e.std <= 0.0 {
+        return e.std.max(0.0);
+    }
+    let k = (e.n - 1) as f64;
+    e.std * (k / chi2_lower_quantile_01(k)).sqrt()
+}
+
+/// The 1% quantile of χ² with k degrees of freedom: exact for k = 1 and 2, Wilson–Hilferty
+/// above (which lies below the exact quantile for small k, so the bound errs on the safe
+/// side).
+fn chi2_lower_quantile_01(k: f64) -> f64 {
+    // Φ⁻¹(0.01) and Φ⁻¹(0.505).
+    const Z01: f64 = -2.326_347_874;
+    const Z0505: f64 = 0.012_533_469;
+    if k < 1.5 {
+        Z0505 * Z0505
+    } else if k < 2.5 {
+        -2.0 * (0.99f64).ln()
+    } else {
+        let c = 2.0 / (9.0 * k);
+        (k * (1.0 - c + Z01 * c.sqrt()).powi(3)).max(1e-12)
+    }
 }
 
 /// The clearance margin for a bird that last flapped `i` frames ago (index i): z ·
@@ -474,8 +507,11 @@ mod tests {
         // Noise alone at t = 10: sqrt((0.3·10)² + 0.1²·10³/3) = 3.512, times z = 2.
         let noise_only = 2.0 * (9.0f64 + 1000.0 / 300.0).sqrt();
         assert!((margin(usize::MAX / 2) - noise_only).abs() < 1e-6);
-        // n = 5: the errors of the means add 0.3/√5·10 and 0.1/√5·55 in quadrature.
-        let few = 2.0 * (9.0 + 1000.0 / 300.0 + 1.8 + 0.002 * 3025.0f64).sqrt();
+        // n = 5: σ at its 99% bound from 4 degrees of freedom, and the errors of the means
+        // (0.3/√5·10 and 0.1/√5·55 at that bound) in quadrature.
+        let f = (4.0 / chi2_lower_quantile_01(4.0)).sqrt();
+        assert!(f > 3.5 && f < 4.1, "{f}");
+        let few = 2.0 * f * (9.0 + 1000.0 / 300.0 + 1.8 + 0.002 * 3025.0f64).sqrt();
         assert!((margin(5) - few).abs() < 1e-9, "{} vs {few}", margin(5));
         assert!(margin(5) > margin(50) && margin(50) > margin(5000));
         // A noiseless fit is certain: no margin however few its frames.
@@ -483,5 +519,28 @@ mod tests {
         exact.flap.gamma.std = 0.0;
         exact.idle.gamma.std = 0.0;
         assert_eq!(clearance_margins(&exact, 2.0, 21)[10], 0.0);
+    }
+
+    #[test]
+    fn chi_square_quantiles_and_the_sd_bound() {
+        // Tables: χ²₀.₀₁(1) = 0.000157, (2) = 0.0201, (10) = 2.558, (100) = 70.065.
+        for (k, exact, tol) in [
+            (1.0, 0.000_157, 2e-6),
+            (2.0, 0.020_1, 1e-4),
+            (10.0, 2.558, 0.06),
+            (100.0, 70.065, 0.1),
+        ] {
+            let q = chi2_lower_quantile_01(k);
+            assert!((q - exact).abs() < tol, "k = {k}: {q} vs {exact}");
+            // Never above the exact quantile: the bound on σ never shrinks below the truth's.
+            assert!(q <= exact + 1e-6, "k = {k}: {q}");
+        }
+        let sd = |std, n| cautious_std(&Estimate { mean: -9.0, std, n });
+        assert_eq!(sd(0.0, 50), 0.0, "no noise seen, none imagined");
+        assert_eq!(sd(0.3, 1), 0.3);
+        // Three flaps whose sd came out at a tenth of the truth still bound it.
+        assert!(sd(0.03, 3) >= 0.29, "{}", sd(0.03, 3));
+        assert!(sd(0.3, 100) > 0.3 && sd(0.3, 100) < 0.3 * 1.25);
+        assert!(sd(0.3, 100_000) < 0.3 * 1.01);
     }
 }
