@@ -154,24 +154,35 @@ fn aims(bands: &[Band], beyond: (f64, f64), rise: f64, window: usize) -> Vec<(f6
     out
 }
 
-/// The spread (sd, px) of the bird's height `t` frames after the last flap: the noise the fit
+/// The spread (sd, px) of the bird's height t = 0, 1, … n−1 frames after the last flap: the noise the fit
 /// measured (the flap's spread carried for t frames, gravity's random walk integrated twice)
 /// plus what the fit is unsure of (the standard error of each mean, which shifts every frame
 /// alike: a velocity offset for the flap, an acceleration for gravity), so a model fitted from
 /// few frames plans with more room and one fitted from many with its noise alone.
-fn height_spread(model: &FittedModel, t: f64) -> f64 {
-    let known = |e: &Estimate| {
+fn height_spreads(model: &FittedModel, n: usize) -> impl Iterator<Item = f64> {
+    // The bounded sds once per decision, not once per frame of the horizon.
+    let known = |e: &Estimate, sd: f64| {
         if e.n == 0 {
             0.0
         } else {
-            cautious_std(e) / (e.n as f64).sqrt()
+            sd / (e.n as f64).sqrt()
         }
     };
-    let flap = cautious_std(&model.flap.gamma) * t;
-    let gravity = cautious_std(&model.idle.gamma) * (t * t * t / 3.0).sqrt();
-    let flap_mean = known(&model.flap.gamma) * t;
-    let gravity_mean = known(&model.idle.gamma) * t * (t + 1.0) / 2.0;
-    (flap * flap + gravity * gravity + flap_mean * flap_mean + gravity_mean * gravity_mean).sqrt()
+    let (flap_sd, gravity_sd) = (
+        cautious_std(&model.flap.gamma),
+        cautious_std(&model.idle.gamma),
+    );
+    let flap_se = known(&model.flap.gamma, flap_sd);
+    let gravity_se = known(&model.idle.gamma, gravity_sd);
+    (0..n).map(move |i| {
+        let t = i as f64;
+        let flap = flap_sd * t;
+        let gravity = gravity_sd * (t * t * t / 3.0).sqrt();
+        let flap_mean = flap_se * t;
+        let gravity_mean = gravity_se * t * (t + 1.0) / 2.0;
+        (flap * flap + gravity * gravity + flap_mean * flap_mean + gravity_mean * gravity_mean)
+            .sqrt()
+    })
 }
 
 /// The noise's sd as large as its samples allow: the 99% upper bound of σ from the sample sd
@@ -217,8 +228,8 @@ fn clearance_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
         return vec![0.0; n];
     }
     let room = (model.gap_size - model.bird_size.1).max(0.0);
-    (0..n)
-        .map(|i| (z * height_spread(model, i as f64)).min(room / 4.0))
+    height_spreads(model, n)
+        .map(|spread| (z * spread).min(room / 4.0))
         .collect()
 }
 
