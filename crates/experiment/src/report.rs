@@ -117,6 +117,40 @@ fn human_scores(path: &Path) -> Vec<f64> {
         .unwrap_or_default()
 }
 
+/// What each stage cost to play: games, frames and the planner's own time, summed over games.
+fn cost_text(r: &mut String, rows: &[SettingSummary]) {
+    let mut stages: Vec<(Stage, usize, u64, f64)> = Vec::new();
+    for row in rows {
+        match stages.iter_mut().find(|s| s.0 == row.stage) {
+            Some(s) => {
+                s.1 += row.games;
+                s.2 += row.frames;
+                s.3 += row.planning_s;
+            }
+            None => stages.push((row.stage, row.games, row.frames, row.planning_s)),
+        }
+    }
+    if stages.iter().all(|s| s.2 == 0) {
+        return;
+    }
+    let parts: Vec<String> = stages
+        .iter()
+        .map(|(stage, games, frames, planning)| {
+            format!(
+                "{} {games} games, {frames} frames, {:.2} h",
+                stage.name(),
+                planning / 3600.0
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        r,
+        "Cost on this machine (planning time summed over games, one core each; the prior's CNN, \
+         the online fit and the env come on top): {}.\n",
+        parts.join("; ")
+    );
+}
+
 fn machine() -> String {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
@@ -386,6 +420,7 @@ fn report_text(
         settings.max_score,
         eps_caps(settings),
     );
+    cost_text(&mut r, rows);
     let _ = writeln!(r, "## Claims\n");
     let _ = writeln!(r, "| Paper | Ours |\n|---|---|");
     for mode in ["paper", "improved"] {

@@ -38,6 +38,13 @@ pub struct SettingSummary {
     pub decision_ms: f64,
     /// Mean plans per decision.
     pub samples_per_decision: f64,
+    /// Frames played, all games together.
+    #[serde(default)]
+    pub frames: u64,
+    /// Seconds the planner spent deciding, all games together (frames × ms per decision; the
+    /// prior's CNN, the online fit and the env come on top): what the setting cost.
+    #[serde(default)]
+    pub planning_s: f64,
     /// Restricted mean survival, in pipes, up to the cap (the highest score of a game the cap
     /// stopped; the best score where none was): the mean a capped run estimates without
     /// counting capped games as dead.
@@ -102,6 +109,11 @@ pub fn summarise(settings: &Settings, cells: &[CellResult]) -> Vec<SettingSummar
                 capped: v.iter().filter(|c| !c.crashed).count(),
                 decision_ms: v.iter().map(|c| c.decision_ms).sum::<f64>() / n,
                 samples_per_decision: v.iter().map(|c| c.samples_per_decision).sum::<f64>() / n,
+                frames: v.iter().map(|c| c.frames).sum(),
+                planning_s: v
+                    .iter()
+                    .map(|c| c.frames as f64 * c.decision_ms / 1000.0)
+                    .sum(),
                 rmst: survival::restricted_mean(&curve, f64::from(cap)),
                 median_survival: m.median,
                 median_low: m.lower,

@@ -167,6 +167,12 @@ fn shards_merged_equal_the_unsharded_run_and_stages_are_skipped_until_settings_c
     let report = std::fs::read_to_string(whole_again.join("report.md")).unwrap();
     assert!(report.contains("| Paper | Ours |") && report.contains("θ*"));
     assert!(report.contains("N = 32"));
+    // What each stage cost: every game's frames are counted.
+    let summary: Vec<experiment::SettingSummary> =
+        serde_json::from_str(&std::fs::read_to_string(whole_again.join("summary.json")).unwrap())
+            .unwrap();
+    assert!(summary.iter().all(|s| s.frames > 0 && s.planning_s >= 0.0));
+    assert!(report.contains("Cost on this machine") && report.contains("fig3a_samples"));
     std::fs::remove_dir_all(&base).ok();
 }
 
