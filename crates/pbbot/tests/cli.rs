@@ -710,3 +710,54 @@ fn a_silent_tcp_client_does_not_block_the_others() {
     server.kill().unwrap();
     let _ = server.wait();
 }
+
+#[test]
+fn the_default_models_resolve_from_any_working_directory() {
+    // The shipped defaults are paths relative to the repository root; from elsewhere they are
+    // found beside the binary, in every command that takes them.
+    let elsewhere = std::env::temp_dir().join(format!("pbbot-cwd-{}", std::process::id()));
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_pbbot"))
+            .args(args)
+            .current_dir(&elsewhere)
+            .output()
+            .expect("runs")
+    };
+    let out = run(&[
+        "eval",
+        "--agent",
+        "pb-cnn",
+        "--budget-samples",
+        "4",
+        "--games",
+        "1",
+        "--max-score",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let oracle = elsewhere.join("oracle");
+    let out = run(&[
+        "experiment",
+        "oracle",
+        "--quick",
+        "--states",
+        "2",
+        "--samples",
+        "4",
+        "--quiet",
+        "--out",
+        oracle.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&elsewhere).ok();
+}

@@ -2,7 +2,7 @@
 
 use crate::args::{
     ExperimentArgs, ExperimentCommand, MAX_BUDGET_MS, MAX_BUDGET_SAMPLES, MergeArgs, OracleArgs,
-    PaperArgs, check_count,
+    PaperArgs, check_count, shipped,
 };
 use crate::ui::bar;
 use anyhow::{Result, bail};
@@ -39,8 +39,8 @@ fn settings(a: &PaperArgs) -> Settings {
         s.a3c_frames = f;
     }
     s.seed = a.seed;
-    s.prior = a.prior.clone();
-    s.a3c_model = a.a3c_model.clone();
+    s.prior = shipped(&a.prior);
+    s.a3c_model = shipped(&a.a3c_model);
     s
 }
 
@@ -123,7 +123,7 @@ fn oracle(a: OracleArgs) -> Result<()> {
     }
     s.horizon = a.horizon;
     s.seed = a.seed;
-    s.prior = a.prior.clone();
+    s.prior = shipped(&a.prior);
     let bars = Bars::new(a.quiet);
     let start = std::time::Instant::now();
     let file = crate::games::with_threads(a.threads, || experiment::oracle::study(&s, &bars))??;
