@@ -112,10 +112,14 @@ def session_length_probe():
     feeder.join()
     p.wait()
     assert len(stamps) == frames, len(stamps)
-    early = stamps[3000] - stamps[1500]
-    late = stamps[frames - 1] - stamps[frames - 1501]
+    # Nine windows of 1,500 frames past the history; the fastest of the last three against the
+    # fastest of the first three, so a busy machine's pauses cancel while a growing per-frame
+    # cost (which slows every late window) still fails.
+    windows = [stamps[end] - stamps[end - 1500] for end in range(3000, frames, 1500)]
+    early, late = min(windows[:3]), min(windows[-3:])
     assert late <= 1.5 * early, f"late frames cost {late / early:.2f}x the early ones"
-    print(f"serve: frames 13,500-15,000 of a session cost {late / early:.2f}x frames 1,500-3,000 (<= 1.5): ok")
+    print(f"serve: frames 9,000-13,500 of a session cost {late / early:.2f}x frames 1,500-6,000 "
+          "(fastest window of 1,500 each, <= 1.5): ok")
 
 
 def watch_probes():
