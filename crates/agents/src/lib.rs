@@ -14,7 +14,7 @@
 //! ```
 
 use flappy::agents::{Agent, FlapEvery, Idle, RandomAgent};
-use planner::agent::{PbAgent, Prior, UniformPrior};
+use planner::agent::{PbAgent, Prior, Rescaled, UniformPrior};
 use planner::{Budget, Mode, Options};
 use std::fmt;
 use std::path::Path;
@@ -192,6 +192,9 @@ pub struct AgentSpec {
     pub budget: Budget,
     /// PB-Uniform's α₀.
     pub alpha0: f64,
+    /// Σα the prior's α is scaled to, keeping its proportions (None: as the prior gives it;
+    /// see [`Rescaled`]).
+    pub prior_sum: Option<f64>,
     /// A3C samples a ~ π instead of playing argmax π.
     pub sample: bool,
 }
@@ -204,6 +207,7 @@ impl AgentSpec {
             options: Options::improved(),
             budget: Budget::Millis(1.5),
             alpha0: 1.0,
+            prior_sum: None,
             sample: false,
         }
     }
@@ -227,6 +231,13 @@ impl AgentSpec {
             return Err(AgentError::Setting(format!(
                 "alpha0 must be a positive number, got {}",
                 self.alpha0
+            )));
+        }
+        if let Some(sum) = self.prior_sum
+            && !(sum.is_finite() && sum > 0.0)
+        {
+            return Err(AgentError::Setting(format!(
+                "prior-sum must be a positive number, got {sum}"
             )));
         }
         match self.budget {
@@ -264,6 +275,13 @@ impl AgentSpec {
                     "{other} is not a planner (pb-uniform, pb-cnn)"
                 )));
             }
+        };
+        let prior: Box<dyn Prior> = match self.prior_sum {
+            Some(total) => Box::new(Rescaled {
+                inner: prior,
+                total,
+            }),
+            None => prior,
         };
         Ok(PbAgent::new(
             &self.kind.to_string(),

@@ -109,6 +109,8 @@ fn bad_flags_and_files_are_one_line_errors() {
     fails_with(&["eval", "--budget-ms=nan"], "--budget-ms");
     fails_with(&["eval", "--budget-samples", "0"], "--budget-samples");
     fails_with(&["eval", "--games", "0"], "--games");
+    fails_with(&["eval", "--prior-sum", "0"], "--prior-sum");
+    fails_with(&["eval", "--prior-sum=-inf"], "--prior-sum");
     // Numbers that pass as numbers but would panic, never end or exhaust memory.
     fails_with(&["eval", "--budget-ms", "1e300"], "--budget-ms");
     fails_with(

@@ -39,6 +39,36 @@ impl Prior for UniformPrior {
     }
 }
 
+/// Another prior with its α scaled to sum to `total`: which actions the prior favours is
+/// kept, how tightly θ ~ Dirichlet(α) gathers around that is set here. A prior trained on
+/// action counts over Δ frames has Σα ≈ Δ, far tighter than α = (1, 1), so this separates
+/// what the prior knows from how sure it is.
+pub struct Rescaled {
+    /// The prior whose proportions are kept.
+    pub inner: Box<dyn Prior>,
+    /// Σα after scaling (positive and finite).
+    pub total: f64,
+}
+
+impl Prior for Rescaled {
+    fn name(&self) -> String {
+        format!("{}-sum{}", self.inner.name(), self.total)
+    }
+    fn needs_frames(&self) -> bool {
+        self.inner.needs_frames()
+    }
+    fn alpha(&mut self, obs: &Observation, frames: Option<&FrameStack>, alpha: &mut [f64]) {
+        self.inner.alpha(obs, frames, alpha);
+        let sum: f64 = alpha.iter().sum();
+        // The inner prior's α is positive, so the sum is too; the guard keeps α valid anyway.
+        if sum.is_finite() && sum > 0.0 {
+            for a in alpha.iter_mut() {
+                *a = (*a * self.total / sum).max(f64::MIN_POSITIVE);
+            }
+        }
+    }
+}
+
 /// Receives every decision (traces, viewers).
 pub type DecisionSink = Box<dyn FnMut(&Decision, &Observer) + Send>;
 

@@ -3,7 +3,7 @@
 use flappy::agents::{Agent, Idle, RandomAgent};
 use flappy::arena::{play_game, play_games};
 use flappy::{Limits, Pipe, Preset, Rules, Scenario};
-use planner::agent::{PbAgent, UniformPrior};
+use planner::agent::{PbAgent, Prior, Rescaled, UniformPrior};
 use planner::sampling::{
     FastRng, MAX_ACTIONS, categorical, cumulative, dirichlet, gaussian, sample_rng,
 };
@@ -107,6 +107,42 @@ fn paper(c: usize, delta: usize, cap: usize) -> Options {
         horizon_cap: cap,
         ..Options::paper()
     }
+}
+
+/// A prior with fixed, uneven α (like a trained CNN's, Σα ≈ Δ).
+struct Fixed([f64; 2]);
+
+impl Prior for Fixed {
+    fn name(&self) -> String {
+        "fixed".into()
+    }
+    fn needs_frames(&self) -> bool {
+        false
+    }
+    fn alpha(
+        &mut self,
+        _obs: &flappy::Observation,
+        _frames: Option<&flappy::render::FrameStack>,
+        alpha: &mut [f64],
+    ) {
+        alpha.copy_from_slice(&self.0);
+    }
+}
+
+#[test]
+fn rescaled_prior_keeps_the_proportions_and_sets_the_sum() {
+    let (obs, _) = flappy::Env::new(Preset::Dqn.rules(), Limits::default()).reset(0);
+    let mut rescaled = Rescaled {
+        inner: Box::new(Fixed([17.0, 3.0])),
+        total: 2.0,
+    };
+    let mut alpha = [0.0; 2];
+    rescaled.alpha(&obs, None, &mut alpha);
+    // The proportions are the prior's; how tightly θ gathers around them is Σα's (see
+    // `dirichlet_matches_its_moments`).
+    assert!((alpha[0] - 1.7).abs() < 1e-12 && (alpha[1] - 0.3).abs() < 1e-12);
+    assert_eq!(rescaled.name(), "fixed-sum2");
+    assert!(!rescaled.needs_frames());
 }
 
 #[test]

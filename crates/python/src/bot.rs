@@ -133,7 +133,7 @@ fn required_file<'a>(path: Option<&'a Path>, field: &str, kind: AgentKind) -> Py
 #[pymethods]
 impl NativeBot {
     #[new]
-    #[pyo3(signature = (agent = "pb-uniform", mode = "improved", budget_ms = None, budget_samples = None, prior = None, model = None, sample = false, alpha0 = 1.0))]
+    #[pyo3(signature = (agent = "pb-uniform", mode = "improved", budget_ms = None, budget_samples = None, prior = None, model = None, sample = false, alpha0 = 1.0, prior_sum = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         agent: &str,
@@ -144,6 +144,7 @@ impl NativeBot {
         model: Option<std::path::PathBuf>,
         sample: bool,
         alpha0: f64,
+        prior_sum: Option<f64>,
     ) -> PyResult<NativeBot> {
         let value_error =
             |field: &str, e: AgentError| PyValueError::new_err(format!("{field}: {e}"));
@@ -170,8 +171,16 @@ impl NativeBot {
                 "alpha0 must be a positive number, got {alpha0}"
             )));
         }
+        if let Some(sum) = prior_sum
+            && !(sum.is_finite() && sum > 0.0)
+        {
+            return Err(PyValueError::new_err(format!(
+                "prior_sum must be a positive number, got {sum}"
+            )));
+        }
         let spec = AgentSpec {
             alpha0,
+            prior_sum,
             sample,
             ..AgentSpec::new(kind)
                 .with_mode(agents::parse_mode(mode).map_err(|e| value_error("mode", e))?)

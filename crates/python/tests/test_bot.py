@@ -162,6 +162,7 @@ def test_plays_flappy_bird_gymnasium_in_process():
         ({"budget_samples": 0}, "budget_samples"),
         ({"budget_ms": 1, "budget_samples": 8}, "budget_samples"),
         ({"alpha0": -1}, "alpha0"),
+        ({"prior_sum": 0}, "prior_sum"),
         ({"agent": "pb-cnn"}, "prior"),
         ({"agent": "a3c"}, "model"),
     ],

@@ -46,6 +46,10 @@ pub(crate) struct AgentArgs {
     /// α₀ of the uniform prior.
     #[arg(long, default_value_t = 1.0)]
     pub alpha0: f64,
+    /// Scale the prior's α to sum to S, keeping its proportions (PB-CNN's sums to about Δ =
+    /// 20; α = (1, 1) sums to 2).
+    #[arg(long, value_name = "S")]
+    pub prior_sum: Option<f64>,
     /// Override: α update rule.
     #[arg(long, value_enum)]
     pub alpha_update: Option<AlphaUpdate>,
@@ -203,11 +207,17 @@ impl AgentArgs {
         if !(self.alpha0.is_finite() && self.alpha0 > 0.0) {
             bail!("--alpha0 must be a positive number, got {}", self.alpha0);
         }
+        if let Some(sum) = self.prior_sum
+            && !(sum.is_finite() && sum > 0.0)
+        {
+            bail!("--prior-sum must be a positive number, got {sum}");
+        }
         Ok(AgentSpec {
             kind,
             options: self.options()?,
             budget: self.budget()?,
             alpha0: self.alpha0,
+            prior_sum: self.prior_sum,
             sample: self.sample,
         })
     }
@@ -275,6 +285,7 @@ impl AgentArgs {
             horizon_step: None,
             horizon_cap: None,
             alpha0: 1.0,
+            prior_sum: None,
             alpha_update: None,
             decision: None,
             fallback: None,

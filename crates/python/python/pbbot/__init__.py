@@ -170,6 +170,8 @@ class Bot(_native.NativeBot):
         model: path of an A3C checkpoint (``pbbot train-a3c``).
         sample: A3C samples its actions instead of playing greedily.
         alpha0: PB-Uniform's alpha.
+        prior_sum: scale the prior's alpha to this sum, keeping its proportions (PB-CNN's sums
+            to about 20, alpha = (1, 1) to 2); None leaves it as the prior gives it.
 
     ``reset(seed)`` starts a game; ``act(observation)`` returns 0 (idle) or 1 (flap). The bot
     fits the game's physics from what it sees and keeps it across games; ``game_over(cause)``
