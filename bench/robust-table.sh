@@ -6,7 +6,8 @@
 # picks the physics).
 # Usage: bash bench/robust-table.sh [table|ablation] [PBBOT_BINARY]
 # Environment: GAMES, CAP, SAMPLES; ONLY="name ..." runs just those rows (e.g. "flap-noise");
-# THREADS=n plays n games at a time (default: all cores; results do not depend on it).
+# THREADS=n plays n games at a time (default: all cores; results do not depend on it);
+# PER_GAME=1 writes one file per game instead (resumable; WORKERS=n WORKER=i split a row).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what=${1:-table}
@@ -23,6 +24,19 @@ run() {
   if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
   local file="$out/$name-n$samples-cap$cap.json"
   [ -s "$file" ] && { echo "have $file"; return; }
+  if [ -n "${PER_GAME:-}" ]; then
+    # One file per game in $out/NAME-nN-capC/, so a long row can be stopped and resumed or
+    # split across cores (WORKERS=n WORKER=i); robust_table.py reads either form.
+    local dir="$out/$name-n$samples-cap$cap"
+    mkdir -p "$dir"
+    for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
+      [ -s "$dir/game-$k.json" ] && continue
+      echo "== $name game $k"
+      "$bin" eval --agent pb-uniform --budget-samples "$samples" --games 1 --first-game "$k" \
+        --seed 0 --max-score "$cap" --threads 1 "$@" --json --out "$dir/game-$k.json" >/dev/null
+    done
+    return
+  fi
   echo "== $name"
   "$bin" eval --agent pb-uniform --budget-samples "$samples" --games "$games" --seed 0 \
     --max-score "$cap" "${threads[@]}" "$@" --json --out "$file"
