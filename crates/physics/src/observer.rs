@@ -387,13 +387,20 @@ impl Observer {
             }
         }
 
-        // Ceiling: did moves into the top end where free flight would have put them?
-        let clamped = self
-            .top_moves
-            .iter()
-            .filter(|(pred, seen)| *pred < -0.5 && (seen - pred) > 0.5)
-            .count();
-        let free = self.top_moves.len() - clamped;
+        // Ceiling: did moves into the top end where free flight would have put them? Only a
+        // move that free flight takes above the top says anything: one that ends at y = 0 is
+        // allowed by a deadly top too (it kills at y < 0), and once counted as "free" it made a
+        // deadly top pass-through and the planner fly into it.
+        let (clamped, free) = self.top_moves.iter().filter(|(pred, _)| *pred < -0.5).fold(
+            (0, 0),
+            |(clamped, free), (pred, seen)| {
+                if seen - pred > 0.5 {
+                    (clamped + 1, free)
+                } else {
+                    (clamped, free + 1)
+                }
+            },
+        );
         m.ceiling = if let Some(told) = self.told_ceiling {
             told
         } else if self.ceiling_kills {

@@ -128,6 +128,35 @@ fn ceiling_clamp_is_detected_only_where_it_exists() {
 }
 
 #[test]
+fn a_bird_that_only_touches_a_deadly_top_learns_nothing_about_it() {
+    // Flapping every frame from y = 243 with a −9 flap lands exactly on y = 0 (alive: the top
+    // kills at y < 0), then dies above it. Touching the top is no evidence that it lets the
+    // bird through.
+    let rules = Rules {
+        ceiling: flappy::Ceiling::Kills,
+        bird_start_y: 243.0,
+        flap_min_y: -1000.0,
+        ..Preset::Dqn.rules()
+    };
+    let mut env = Env::new(rules, Limits::default());
+    let (obs, _) = env.reset(0);
+    let mut o = Observer::new();
+    o.new_game(&obs);
+    let mut touched = false;
+    loop {
+        let s = env.step(Action::Flap);
+        if s.terminated {
+            break;
+        }
+        touched |= s.obs.bird.y == 0.0;
+        o.observe(Action::Flap.index(), &s.obs);
+    }
+    assert!(touched, "the test must put the bird at y = 0");
+    assert_eq!(o.model().ceiling, Ceiling::Unknown);
+    assert!(o.model().ceiling.is_deadly());
+}
+
+#[test]
 fn the_ceiling_is_deadly_until_seen_and_a_death_there_says_kills() {
     let mut o = observe(Preset::Dqn.rules(), 300, 7);
     assert_eq!(
