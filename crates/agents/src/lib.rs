@@ -37,6 +37,18 @@ pub enum AgentError {
     ModelFile(String),
 }
 
+/// `x` if it is a positive, finite number (α₀, a prior's Σα); otherwise an error naming
+/// `field` as the caller spells it (`--alpha0`, `prior_sum`, …).
+pub fn positive(field: &str, x: f64) -> Result<f64, AgentError> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(AgentError::Setting(format!(
+            "{field} must be a positive number, got {x}"
+        )))
+    }
+}
+
 /// Who plays.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AgentKind {
@@ -227,18 +239,9 @@ impl AgentSpec {
 
     /// Checks the settings every agent of this spec will use.
     pub fn validate(&self) -> Result<(), AgentError> {
-        if !(self.alpha0.is_finite() && self.alpha0 > 0.0) {
-            return Err(AgentError::Setting(format!(
-                "alpha0 must be a positive number, got {}",
-                self.alpha0
-            )));
-        }
-        if let Some(sum) = self.prior_sum
-            && !(sum.is_finite() && sum > 0.0)
-        {
-            return Err(AgentError::Setting(format!(
-                "prior-sum must be a positive number, got {sum}"
-            )));
+        positive("alpha0", self.alpha0)?;
+        if let Some(sum) = self.prior_sum {
+            positive("prior-sum", sum)?;
         }
         match self.budget {
             Budget::Millis(ms) if !(ms.is_finite() && ms > 0.0 && ms <= Budget::MAX_MILLIS) => {

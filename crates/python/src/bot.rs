@@ -166,17 +166,10 @@ impl NativeBot {
                 )));
             }
         }
-        if !(alpha0.is_finite() && alpha0 > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "alpha0 must be a positive number, got {alpha0}"
-            )));
-        }
-        if let Some(sum) = prior_sum
-            && !(sum.is_finite() && sum > 0.0)
-        {
-            return Err(PyValueError::new_err(format!(
-                "prior_sum must be a positive number, got {sum}"
-            )));
+        let invalid = |e: AgentError| PyValueError::new_err(e.to_string());
+        agents::positive("alpha0", alpha0).map_err(invalid)?;
+        if let Some(sum) = prior_sum {
+            agents::positive("prior_sum", sum).map_err(invalid)?;
         }
         let spec = AgentSpec {
             alpha0,

@@ -204,13 +204,9 @@ impl AgentArgs {
     /// The agent these flags describe, every flag checked.
     pub(crate) fn spec(&self) -> Result<AgentSpec> {
         let kind = self.kind()?;
-        if !(self.alpha0.is_finite() && self.alpha0 > 0.0) {
-            bail!("--alpha0 must be a positive number, got {}", self.alpha0);
-        }
-        if let Some(sum) = self.prior_sum
-            && !(sum.is_finite() && sum > 0.0)
-        {
-            bail!("--prior-sum must be a positive number, got {sum}");
+        agents::positive("--alpha0", self.alpha0)?;
+        if let Some(sum) = self.prior_sum {
+            agents::positive("--prior-sum", sum)?;
         }
         Ok(AgentSpec {
             kind,

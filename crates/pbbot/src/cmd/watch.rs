@@ -1,6 +1,6 @@
 //! `pbbot watch` (the web viewer) and `pbbot humans` (the human baseline it records).
 
-use crate::args::WatchArgs;
+use crate::args::{WatchArgs, shipped};
 use anyhow::{Context, Result, bail};
 use std::net::TcpListener;
 
@@ -13,14 +13,14 @@ pub(crate) fn run(a: WatchArgs) -> Result<()> {
     }
     flappy::Preset::from_name(&a.preset)?;
     // Missing models only remove their agents from the menu.
-    let cnn = match prior::CnnPrior::load(&crate::args::shipped(&a.prior)) {
+    let cnn = match prior::CnnPrior::load(&shipped(&a.prior)) {
         Ok(c) => Some(c),
         Err(e) => {
             eprintln!("note: pb-cnn unavailable: {e}");
             None
         }
     };
-    let a3c = match a3c::agent::Policy::load(&crate::args::shipped(&a.model)) {
+    let a3c = match a3c::agent::Policy::load(&shipped(&a.model)) {
         Ok(p) => Some(p),
         Err(e) => {
             eprintln!("note: a3c unavailable: {e}");
