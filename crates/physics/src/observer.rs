@@ -291,22 +291,30 @@ impl Observer {
             // A move at the fastest speed seen may have been capped (a partial increment),
             // known cap or not: leave it out of gravity.
             let free_fall = || past_path().filter(|t| t.u < top_speed - 1e-9);
-            let estimate = if round == 0 {
-                Estimate::from_samples(
-                    free_fall()
-                        .filter(|t| t.u_prev >= 0.0 && t.u > 0.0)
-                        .map(|t| t.u - t.u_prev),
-                )
+            let increments: Vec<f64> = if round == 0 {
+                free_fall()
+                    .filter(|t| t.u_prev >= 0.0 && t.u > 0.0)
+                    .map(|t| t.u - t.u_prev)
+                    .collect()
             } else {
-                Estimate::from_samples(free_fall().map(|t| t.u - t.u_prev))
+                free_fall().map(|t| t.u - t.u_prev).collect()
             };
+            let estimate = Estimate::from_samples(increments.iter().copied());
             // Gravity pulls down: anything else is a path not yet recognised. Without it, the
             // default still tells a path from a flap the bird then falls from.
             let measured = estimate.filter(|g| g.n >= MIN_IDLE && g.mean > 0.0);
             gravity = measured;
             let g = measured.unwrap_or(defaults.idle.gamma);
+            // Whether gravity could explain a move seen only a few times is judged with a
+            // robust spread: a few falls that follow another law (flappy-bird-env's fall from
+            // rest at the start, v·t + 1.5 t², is itself a path) would otherwise widen the sd
+            // until a flap's rise looked like gravity and the path ended after two moves.
+            let spread = match measured {
+                Some(_) => g.std.min(robust_spread(&increments)),
+                None => g.std,
+            };
             let decided;
-            (path_len, decided) = self.path_length(g.mean, g.std, cap);
+            (path_len, decided) = self.path_length(g.mean, spread, cap);
             if measured.is_none() || !decided {
                 // Too few flaps to tell where a path ends: the moves past it may be part of it.
                 break;
@@ -513,6 +521,27 @@ impl Observer {
         }
         (MAX_PATH, true)
     }
+}
+
+/// 1.4826 × the median absolute deviation: the sd of normal samples, unmoved by a minority
+/// that follows another law (0 for fewer than two samples).
+fn robust_spread(xs: &[f64]) -> f64 {
+    if xs.len() < 2 {
+        return 0.0;
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let m = v.len() / 2;
+        if v.len().is_multiple_of(2) {
+            0.5 * (v[m - 1] + v[m])
+        } else {
+            v[m]
+        }
+    };
+    let mut v = xs.to_vec();
+    let centre = median(&mut v);
+    let mut deviations: Vec<f64> = xs.iter().map(|x| (x - centre).abs()).collect();
+    1.4826 * median(&mut deviations)
 }
 
 fn push_bounded(q: &mut VecDeque<f64>, x: f64) {

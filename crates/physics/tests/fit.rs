@@ -206,6 +206,49 @@ fn a_stereotyped_flap_is_fitted_as_its_path() {
 }
 
 #[test]
+fn a_path_is_learned_from_the_first_flaps_when_the_start_falls_by_another_law() {
+    // flappy-bird-env's bird: each frame it moves v·t + 1.5 t² px (minus 2 when rising, at
+    // most 16), t counted from the last flap (v = −10.5) or from the start (v = 0). So the
+    // fall from rest at the start (1.5, 6, 13.5, …) follows another law than the falls after
+    // a flap (0, 12, 16, …). The flaps are those of a game that died at the top when the fit,
+    // after eight flaps, still took the rise for −11, −17 and then gravity.
+    use flappy::{BirdBox, Observation};
+    let frame = |y: f64| {
+        let bird = BirdBox {
+            x: 222.0,
+            y,
+            w: 68.0,
+            h: 48.0,
+        };
+        Observation::new(bird, &[], 731.0, 576.0, 800.0)
+    };
+    let (mut y, mut v, mut t) = (376.0, 0.0, 0.0);
+    let mut o = Observer::new();
+    o.new_game(&frame(y));
+    for step in 0..27 {
+        let flap = [2, 10, 11, 12, 13, 15, 24, 26].contains(&step);
+        if flap {
+            (v, t) = (-10.5, 0.0);
+        }
+        t += 1.0;
+        let mut d: f64 = v * t + 1.5 * t * t;
+        d = d.min(16.0);
+        if d < 0.0 {
+            d -= 2.0;
+        }
+        y += d;
+        o.observe(usize::from(flap), &frame(y));
+    }
+    let m = o.model();
+    assert_eq!(m.flap.kind, EffectKind::Path, "{:?}", m.flap);
+    assert!(
+        m.flap.path.len() >= 6 && m.flap.path[..6] == [-11.0, -17.0, -20.0, -20.0, -17.0, -11.0],
+        "the whole rise, not its first moves: {:?}",
+        m.flap.path
+    );
+}
+
+#[test]
 fn a_noisy_path_is_still_a_path_and_noisy_impulses_are_not() {
     let noisy_path = Rules {
         flap_noise_std: 0.3,
