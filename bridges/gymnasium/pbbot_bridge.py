@@ -160,6 +160,8 @@ class FlappyBirdGym:
         pipes = [
             {"x": float(up["x"]), "gap_top": float(up["y"] + m.PIPE_HEIGHT), "gap_bottom": float(low["y"]), "width": m.PIPE_WIDTH}
             for up, low in zip(g.upper_pipes, g.lower_pipes)
+            # Its new pipes appear at x = 298, 10 px past the screen's edge; the two it starts
+            # with wait further out (x = 488, 632) and are shown once they come this close.
             if up["x"] < self.SCREEN_W + 50
         ]
         return {
