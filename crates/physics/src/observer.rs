@@ -310,8 +310,9 @@ impl Observer {
             // rest at the start, v·t + 1.5 t², is itself a path) would otherwise widen the sd
             // until a flap's rise looked like gravity and the path ended after two moves.
             let spread = match measured {
-                Some(_) => g.std.min(robust_spread(&increments)),
-                None => g.std,
+                // (No spread to shrink in a noiseless world: skip the sort.)
+                Some(_) if g.std > 0.0 => g.std.min(robust_spread(&increments)),
+                _ => g.std,
             };
             let decided;
             (path_len, decided) = self.path_length(g.mean, spread, cap);
