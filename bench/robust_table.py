@@ -8,8 +8,9 @@ import glob
 import json
 import os
 import re
-import statistics
 import sys
+
+from per_game import game_files, merged
 
 
 def fields_of(physics, out):
@@ -32,37 +33,10 @@ def row(s, cap):
     )
 
 
-
-# Two-sided 95% Student t quantiles for 1..30 degrees of freedom (as `pbbot eval` uses).
-T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-       2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-       2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
-
-
-def merged(files):
-    """One summary from one-game `eval --json` files, as a single eval of those games gives."""
-    runs = [json.load(open(f)) for f in files]
-    games = [g for r in runs for g in r["games"]]
-    scores = [g["score"] for g in games]
-    n = len(scores)
-    mean = statistics.mean(scores)
-    ci = T95[min(n - 1, len(T95)) - 1] * statistics.stdev(scores) / n**0.5 if n > 1 else 0.0
-    crashes = {}
-    for g in games:
-        if g.get("crash"):
-            crashes[g["crash"]] = crashes.get(g["crash"], 0) + 1
-    # Decision time weighted by each game's frames, as the combined eval weights decisions.
-    frames = sum(g["frames"] for g in games)
-    ms = sum(r["mean_decision_ms"] * sum(g["frames"] for g in r["games"]) for r in runs) / frames
-    return {"games": games, "mean_score": mean, "ci95": ci, "median_score": statistics.median(scores),
-            "crashes": crashes, "mean_decision_ms": ms}
-
-
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else "results/robust"
     what = sys.argv[2] if len(sys.argv) > 2 else "table"
     games = int(sys.argv[3]) if len(sys.argv) > 3 else 20
-
 
     rows = []
     for f in sorted(glob.glob(os.path.join(out, "*-n*-cap*.json"))):
@@ -73,7 +47,7 @@ def main():
     have = {(name, n, cap) for name, n, cap, _ in rows}
     for d in sorted(glob.glob(os.path.join(out, "*-n*-cap*/"))):
         m = re.match(r"(.+)-n(\d+)-cap(\d+)$", os.path.basename(d.rstrip("/")))
-        files = sorted(glob.glob(os.path.join(d, "game-*.json")))
+        files = game_files(d)
         if not m or len(files) < games or m.group(1).startswith("abl-") != (what == "ablation"):
             continue
         key = (m.group(1), int(m.group(2)), int(m.group(3)))
