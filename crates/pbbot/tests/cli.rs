@@ -763,3 +763,53 @@ fn the_default_models_resolve_from_any_working_directory() {
     );
     std::fs::remove_dir_all(&elsewhere).ok();
 }
+
+#[test]
+fn a_trace_has_one_line_per_decision_with_what_the_bot_saw() {
+    let dir = std::env::temp_dir().join(format!("pbbot-trace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("trace.jsonl");
+    let (code, out, err) = pbbot(&[
+        "play",
+        "--budget-samples",
+        "16",
+        "--seed",
+        "3",
+        "--max-score",
+        "1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let frames: usize = out
+        .split(" in ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no frame count in {out:?}"));
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), frames, "one decision per frame");
+    let mut last_y = None;
+    for (k, line) in lines.iter().enumerate() {
+        assert_eq!(line["frame"].as_u64(), Some(k as u64));
+        assert!(line["decision"]["samples"].as_u64().unwrap() > 0);
+        let y = line["bird"]["y"].as_f64().expect("bird box");
+        assert!(line["bird"]["h"].as_f64().unwrap() > 0.0);
+        assert!(line["model"]["defaults_in_use"].is_array(), "the fitted model");
+        let pipes = line["pipes"].as_array().expect("pipes");
+        for p in pipes {
+            assert!(p["gap_top"].as_f64().unwrap() < p["gap_bottom"].as_f64().unwrap());
+        }
+        // Away from the top, the velocity estimate is the change in height the bot saw.
+        if let Some(prev) = last_y.filter(|p: &f64| *p > 0.0 && y > 0.0) {
+            let v = line["velocity"].as_f64().unwrap();
+            assert!((y - prev - v).abs() < 1e-9, "frame {k}: {y} - {prev} vs {v}");
+        }
+        last_y = Some(y);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -331,8 +331,8 @@ impl Observer {
             }
         }
 
-        // The flap: "sets" vs "adds", whichever leaves the smaller residual; a path when the
-        // frames after it follow one better than they follow gravity.
+        // The flap: "sets" unless "adds" evidently leaves the smaller residual; a path when
+        // the frames after it follow one better than they follow gravity.
         let flaps = || self.transitions.iter().filter(|t| t.action == 1);
         let set_tested = Estimate::from_samples(flaps().map(|t| t.u));
         let set_all = Estimate::from_samples(
@@ -344,10 +344,10 @@ impl Observer {
         let kind = match (set_tested, add) {
             (Some(set), Some(add)) if add.n >= MIN_FLAPS => Some(if path_len > 1 {
                 EffectKind::Path
-            } else if set.std <= add.std {
-                EffectKind::Set
-            } else {
+            } else if evidently_adds(set, add) {
                 EffectKind::Add
+            } else {
+                EffectKind::Set
             }),
             // Too few flaps to test "adds": flaps that set one velocity every time are
             // evidence enough to stop guessing.
@@ -524,6 +524,31 @@ impl Observer {
     }
 }
 
+/// Whether flaps evidently add to the velocity rather than set it: the residual variance
+/// under "sets" must exceed that under "adds" by more than chance allows (the 1% quantile of
+/// F with n − 1 and n − 1 degrees of freedom). Flaps taken at one speed leave both laws the
+/// same residual up to noise, and which is smaller is then the noise's pick (with two flaps
+/// one residual is often ten times the other); "sets", the law of the public replicas,
+/// stands until flaps at other speeds decide. A noiseless "adds" (residual 0) is evident at
+/// once.
+fn evidently_adds(set: Estimate, add: Estimate) -> bool {
+    add.std < set.std && add.n >= 2 && (set.std / add.std).powi(2) > f_equal_dof_99(add.n - 1)
+}
+
+/// The 99% quantile of F(d, d): a table to d = 10, then ln F as normal with variance
+/// 2ψ′(d/2) (ψ′ by its asymptotic series; within 3% from d = 10 on).
+fn f_equal_dof_99(d: usize) -> f64 {
+    const TABLE: [f64; 10] = [
+        4052.18, 99.0, 29.46, 15.98, 10.97, 8.47, 6.99, 6.03, 5.35, 4.85,
+    ];
+    if (1..=TABLE.len()).contains(&d) {
+        return TABLE[d - 1];
+    }
+    let x = d as f64 / 2.0;
+    let trigamma = 1.0 / x + 1.0 / (2.0 * x * x) + 1.0 / (6.0 * x * x * x);
+    (2.326_347_874 * (2.0 * trigamma).sqrt()).exp()
+}
+
 /// 1.4826 × the median absolute deviation: the sd of normal samples, unmoved by a minority
 /// that follows another law (0 for fewer than two samples).
 fn robust_spread(xs: &[f64]) -> f64 {
@@ -550,4 +575,41 @@ fn push_bounded(q: &mut VecDeque<f64>, x: f64) {
         q.pop_front();
     }
     q.push_back(x);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_f_quantile_matches_published_tables_and_falls_to_one() {
+        // F(d, d) at 0.99 from standard tables, past the built-in table's end.
+        for (d, want) in [
+            (12, 4.16),
+            (15, 3.52),
+            (20, 2.94),
+            (30, 2.39),
+            (60, 1.84),
+            (120, 1.53),
+        ] {
+            let got = f_equal_dof_99(d);
+            assert!((got / want - 1.0).abs() < 0.03, "d = {d}: {got} vs {want}");
+        }
+        let q: Vec<f64> = (1..500).map(f_equal_dof_99).collect();
+        assert!(q.windows(2).all(|w| w[1] < w[0]), "decreasing in d");
+        assert!(q[q.len() - 1] > 1.0);
+    }
+
+    #[test]
+    fn adding_needs_evidence_beyond_chance() {
+        let est = |std: f64, n: usize| Estimate { mean: -5.0, std, n };
+        // Two flaps: one residual ten times the other is within chance.
+        assert!(!evidently_adds(est(0.3, 2), est(0.03, 2)));
+        // A noiseless thrust is evident at once; equal residuals never are.
+        assert!(evidently_adds(est(0.3, 2), est(0.0, 2)));
+        assert!(!evidently_adds(est(0.0, 5), est(0.0, 5)));
+        // Many flaps: a residual a third smaller is enough.
+        assert!(evidently_adds(est(0.45, 200), est(0.3, 200)));
+        assert!(!evidently_adds(est(0.45, 5), est(0.3, 5)));
+    }
 }

@@ -384,3 +384,48 @@ fn a_first_frame_flap_counts_for_setting_only() {
         .clone();
     assert!(m.defaults_in_use.contains(&"flap"), "{m}");
 }
+
+#[test]
+fn flaps_from_one_speed_cannot_tell_adds_from_sets_so_the_fit_keeps_sets() {
+    // A bot's first flaps often come at one rhythm (here frames 0, 5 and 10, as a game of
+    // the robustness table's `fast-narrow` began), so each leaves the same velocity: "sets
+    // −10" and "adds −5 to −5" explain them equally, and which residual is smaller is the
+    // noise's pick. A noisy set flap was once fitted as "adds −5", the planner took the
+    // flap for a nudge and flew over the first pipe's gap.
+    let rules = Rules {
+        gravity: 1.2,
+        flap_velocity: -10.0,
+        max_fall_velocity: 12.0,
+        flap_noise_std: 0.3,
+        gravity_noise_std: 0.1,
+        ..Preset::Dqn.rules()
+    };
+    let mut added = Vec::new();
+    for seed in 0..40 {
+        let mut frame = 0;
+        let o = observe_with(rules.clone(), 20, seed, |_| {
+            frame += 1;
+            if matches!(frame, 1 | 6 | 11) {
+                Action::Flap
+            } else {
+                Action::Idle
+            }
+        });
+        if o.model().flap.kind == EffectKind::Add {
+            added.push(seed);
+        }
+    }
+    assert!(added.is_empty(), "fitted as adding in games {added:?}");
+}
+
+#[test]
+fn a_noisy_thrust_is_still_fitted_as_adding() {
+    let rules = Rules {
+        flap_noise_std: 0.3,
+        gravity_noise_std: 0.1,
+        ..Preset::Thrust.rules()
+    };
+    let m = observe_hovering(rules, 2000, 11).model().clone();
+    assert_eq!(m.flap.kind, EffectKind::Add, "{m}");
+    close("thrust", m.flap.gamma.mean, -7.0, 0.1);
+}

@@ -67,11 +67,15 @@ pub(crate) fn run(a: PlayArgs) -> Result<()> {
         let mut frame = 0u64;
         let agent = make().with_sink(Box::new(move |d, observer| {
             if want_trace {
+                // What the bot saw when it decided, so a crash can be read from the trace alone.
+                let seen = observer.last_observation();
                 let line = serde_json::json!({
                     "frame": frame,
                     "decision": d,
+                    "bird": seen.map(|o| o.bird),
+                    "pipes": seen.map(|o| o.pipes()),
                     "velocity": observer.velocity(),
-                    "defaults_in_use": observer.model().defaults_in_use,
+                    "model": observer.model(),
                 });
                 let mut t = sink_trace.lock().expect("trace lock");
                 serde_json::to_writer(&mut *t, &line).expect("JSON to memory");
