@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# A screen of physics nobody chose: COUNT files drawn by bench/random_physics.py --seed SEED
+# (the robustness issue's ranges and noises) into results/robust/screen-SEED/, GAMES seeded
+# games (--seed 7, so not the table's games) of PB-Uniform at N = SAMPLES on each, capped at
+# CAP pipes; one JSON per file, resumable. Cheaper than the table (5 games at cap 200 take
+# ~4 minutes a file here), it finds physics worth a full row.
+# Usage: bash bench/robust-screen.sh [PBBOT_BINARY]
+# Environment: SEED (1), COUNT (12), GAMES (5), CAP (200), SAMPLES (1024); WORKERS=n
+# WORKER=i split the files across processes (one core each).
+# `python3 bench/robust_table.py results/robust/screen-SEED table GAMES` prints the table.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=${1:-target/release/pbbot}
+seed=${SEED:-1}
+samples=${SAMPLES:-1024}
+cap=${CAP:-200}
+out=results/robust/screen-$seed
+mkdir -p "$out"
+python3 bench/random_physics.py --seed "$seed" --count "${COUNT:-12}" --out "$out" >/dev/null
+i=0
+for physics in "$out"/random-*.toml; do
+  if ((i % ${WORKERS:-1} == ${WORKER:-0})); then
+    file=${physics%.toml}-n$samples-cap$cap.json
+    if [ ! -s "$file" ]; then
+      echo "== $(basename "$physics" .toml)"
+      "$bin" eval --agent pb-uniform --budget-samples "$samples" --games "${GAMES:-5}" \
+        --seed 7 --max-score "$cap" --threads 1 --physics "$physics" --json \
+        --out "$file" >/dev/null
+    fi
+  fi
+  i=$((i + 1))
+done
