@@ -3,7 +3,8 @@
 # 10,000 pipes, one JSON file per game so a run can be stopped and resumed (or split across
 # machines) and games already played are kept. `python3 bench/long_games.py` prints the table.
 # Usage: bash bench/long-games.sh [ROW ...] with rows uniform-n256, cnn-n32, uniform-eps1.5
-# (default: all). Environment: GAMES (20), CAP (10000), PBBOT (target/release/pbbot).
+# (default: all), and uniform-n32 (the CNN row's budget without the CNN).
+# Environment: GAMES (20), CAP (10000), PBBOT (target/release/pbbot).
 # The ε row is a wall-clock budget: run it on an otherwise idle machine, one game per core.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,6 +17,7 @@ for row in "${rows[@]}"; do
   case $row in
     uniform-n256) agent=(--agent pb-uniform --budget-samples 256) ;;
     cnn-n32) agent=(--agent pb-cnn --budget-samples 32 --prior models/prior-default.safetensors) ;;
+    uniform-n32) agent=(--agent pb-uniform --budget-samples 32) ;;
     uniform-eps1.5) agent=(--agent pb-uniform --budget-ms 1.5) ;;
     *) echo "unknown row $row" >&2; exit 2 ;;
   esac
