@@ -799,7 +799,10 @@ fn a_trace_has_one_line_per_decision_with_what_the_bot_saw() {
         assert!(line["decision"]["samples"].as_u64().unwrap() > 0);
         let y = line["bird"]["y"].as_f64().expect("bird box");
         assert!(line["bird"]["h"].as_f64().unwrap() > 0.0);
-        assert!(line["model"]["defaults_in_use"].is_array(), "the fitted model");
+        assert!(
+            line["model"]["defaults_in_use"].is_array(),
+            "the fitted model"
+        );
         let pipes = line["pipes"].as_array().expect("pipes");
         for p in pipes {
             assert!(p["gap_top"].as_f64().unwrap() < p["gap_bottom"].as_f64().unwrap());
@@ -807,7 +810,10 @@ fn a_trace_has_one_line_per_decision_with_what_the_bot_saw() {
         // Away from the top, the velocity estimate is the change in height the bot saw.
         if let Some(prev) = last_y.filter(|p: &f64| *p > 0.0 && y > 0.0) {
             let v = line["velocity"].as_f64().unwrap();
-            assert!((y - prev - v).abs() < 1e-9, "frame {k}: {y} - {prev} vs {v}");
+            assert!(
+                (y - prev - v).abs() < 1e-9,
+                "frame {k}: {y} - {prev} vs {v}"
+            );
         }
         last_y = Some(y);
     }
