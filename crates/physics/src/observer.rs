@@ -536,7 +536,7 @@ fn evidently_adds(set: Estimate, add: Estimate) -> bool {
 }
 
 /// The 99% quantile of F(d, d): a table to d = 10, then ln F as normal with variance
-/// 2ψ′(d/2) (ψ′ by its asymptotic series; within 3% from d = 10 on).
+/// 2ψ′(d/2) (ψ′ by its asymptotic series; within 3% of published values beyond the table).
 fn f_equal_dof_99(d: usize) -> f64 {
     const TABLE: [f64; 10] = [
         4052.18, 99.0, 29.46, 15.98, 10.97, 8.47, 6.99, 6.03, 5.35, 4.85,
