@@ -2,8 +2,8 @@
 # A screen of physics nobody chose: COUNT files drawn by bench/random_physics.py --seed SEED
 # (the robustness issue's ranges and noises) into results/robust/screen-SEED/, GAMES seeded
 # games (--seed 7, so not the table's games) of PB-Uniform at N = SAMPLES on each, capped at
-# CAP pipes; one JSON per file, resumable. Cheaper than the table (5 games at cap 200 take
-# ~4 minutes a file here), it finds physics worth a full row.
+# CAP pipes; one JSON per file, resumable. Cheaper than the table (5 games at cap 200 took
+# 3-10 minutes a file here, one core each), it finds physics worth a full row.
 # Usage: bash bench/robust-screen.sh [PBBOT_BINARY]
 # Environment: SEED (1), COUNT (12), GAMES (5), CAP (200), SAMPLES (1024); WORKERS=n
 # WORKER=i split the files across processes (one core each).
