@@ -104,31 +104,59 @@ fn at_most(x: f64, cap: f64) -> f64 {
     if x > cap { cap } else { x }
 }
 
-/// How far (px) one flap from rest lifts the bird at the model's mean impulses before it
-/// falls again, and in how many frames (0 px if a flap does not lift it).
-fn flap_rise(model: &FittedModel, max_fall: f64, limit: usize) -> (f64, usize) {
+/// One flap from rest at the model's mean impulses, as the pilot plans with it.
+struct FlapCourse {
+    /// The bird's height change (px, down positive) at the end of the flap's frame (index 0)
+    /// and of each frame after it.
+    heights: Vec<f64>,
+    /// How far the flap lifts the bird before it falls again (0 if it does not lift it).
+    rise: f64,
+    /// Frames until the bird stops rising.
+    frames: usize,
+    /// `peak_from[j]`: the highest the course gets over `heights[j..]` (most negative), so a
+    /// scan of the course can stop where nothing later can bind.
+    peak_from: Vec<f64>,
+}
+
+/// Where a flap from rest takes the bird over the next `limit` frames.
+fn flap_course(model: &FittedModel, max_fall: f64, limit: usize) -> FlapCourse {
     let mut v = model.next_velocity(0.0, None, 1);
-    let (mut y, mut top, mut frames) = (v, v.min(0.0), 1);
+    let mut heights = vec![v];
+    let mut frames = 0;
     let mut since = 0;
-    while frames < limit {
+    while heights.len() < limit.max(1) {
         v = model.next_velocity(v, Some(since), 0).min(max_fall);
         since += 1;
-        if v >= 0.0 && since >= model.flap.path.len() {
-            break;
+        if frames == 0 && v >= 0.0 && since >= model.flap.path.len() {
+            frames = heights.len();
         }
-        y += v;
-        top = top.min(y);
-        frames += 1;
+        heights.push(heights[heights.len() - 1] + v);
     }
-    (-top, frames)
+    let frames = if frames == 0 { heights.len() } else { frames };
+    let rise = -heights[..frames].iter().copied().fold(0.0, f64::min);
+    let mut peak_from = heights.clone();
+    for j in (0..peak_from.len().saturating_sub(1)).rev() {
+        peak_from[j] = peak_from[j].min(peak_from[j + 1]);
+    }
+    FlapCourse {
+        heights,
+        rise,
+        frames,
+        peak_from,
+    }
 }
 
 /// The range each step's pilot aims at: the heights that keep the bird in every pipe it will
 /// meet in the next `window` frames (one flap's cycle), so it starts moving to the next gap
 /// while it is still in the last one. Where no height fits them all, the pipes met first win;
-/// with no pipe ahead, `beyond`.
-fn aims(bands: &[Band], beyond: (f64, f64), rise: f64, window: usize) -> Vec<(f64, f64)> {
+/// with no pipe ahead, `beyond`. The lowest aim is never above a height from which a flap
+/// clears every upper pipe ahead on the flap's course (not flapping again is the fastest way
+/// down, so a flap from higher cannot survive): when the next gap is much lower, a late flap
+/// in this one would carry the bird over the next gap's top before it can fall to it, so the
+/// pilot stays low and flaps as late as the bottom of this gap allows.
+fn aims(bands: &[Band], beyond: (f64, f64), flap: &FlapCourse, window: usize) -> Vec<(f64, f64)> {
     let mut out = vec![beyond; bands.len()];
+    let highest_top = bands.iter().map(|b| b.lo).fold(f64::NEG_INFINITY, f64::max);
     for (t, aim) in out.iter_mut().enumerate() {
         let mut range: Option<(f64, f64)> = None;
         for b in bands.iter().skip(t).take(window.max(1)) {
@@ -139,7 +167,7 @@ fn aims(bands: &[Band], beyond: (f64, f64), rise: f64, window: usize) -> Vec<(f6
                 None => (b.lo, b.hi),
                 Some((lo, hi)) => (lo.max(b.lo), hi.min(b.hi)),
             };
-            if range.is_some() && next.0 + rise > next.1 {
+            if range.is_some() && next.0 + flap.rise > next.1 {
                 break;
             }
             range = Some(next);
@@ -149,7 +177,19 @@ fn aims(bands: &[Band], beyond: (f64, f64), rise: f64, window: usize) -> Vec<(f6
         } else if let Some(next) = bands[t..].iter().find(|b| b.lo > f64::NEG_INFINITY) {
             *aim = (next.lo, next.hi);
         }
-        aim.0 = (aim.0 + rise).min(aim.1);
+        // The lowest aim: one rise below the gap's top, and no higher than where a flap clears
+        // every upper edge on its course (heights here are before the step's move, the course's
+        // after each frame of it).
+        let mut lowest = aim.0 + flap.rise;
+        for (j, b) in bands[t..].iter().enumerate().take(flap.heights.len()) {
+            if highest_top - flap.peak_from[j] <= lowest {
+                break;
+            }
+            if b.lo > f64::NEG_INFINITY {
+                lowest = lowest.max(b.lo - flap.heights[j]);
+            }
+        }
+        aim.0 = lowest.min(aim.1);
     }
     out
 }
@@ -312,8 +352,8 @@ impl FlappySim {
             } else {
                 (lowest, highest + gap_span)
             };
-            let (rise, frames) = flap_rise(model, max_fall, n);
-            aims(&bands, beyond, rise, 2 * frames)
+            let flap = flap_course(model, max_fall, n);
+            aims(&bands, beyond, &flap, 2 * flap.frames)
         });
         // The bird's top edge must stay at or below 0 where the top of the screen is, or may
         // be, deadly: folded into every band once, not checked per step.
@@ -510,6 +550,67 @@ mod tests {
         };
         model.gap_size = 1000.0;
         model
+    }
+
+    /// A high gap (tops 100–176 for the bird's top edge) met at steps 11–32, then the lowest
+    /// one (170–246) at steps 49–71: the two overlap by 6 px, less than a flap's rise.
+    fn high_then_low_gap() -> Vec<Band> {
+        let mut bands = vec![
+            Band {
+                lo: f64::NEG_INFINITY,
+                hi: 380.0,
+                unseen: -1,
+            };
+            90
+        ];
+        for (steps, lo, hi) in [(11..=32, 100.0, 176.0), (49..=71, 170.0, 246.0)] {
+            for b in &mut bands[steps] {
+                (b.lo, b.hi) = (lo, hi);
+            }
+        }
+        bands
+    }
+
+    #[test]
+    fn from_its_lowest_aim_a_flap_clears_every_upper_pipe_it_will_meet() {
+        let mut model = Observer::new().model().clone();
+        model.flap.kind = EffectKind::Set;
+        model.flap.gamma.mean = -9.0;
+        model.idle.gamma.mean = 1.0;
+        let bands = high_then_low_gap();
+        let flap = flap_course(&model, 10.0, bands.len());
+        // v = −9, −8, …, 0: nine rising frames, 45 px.
+        assert_eq!((flap.frames, flap.rise), (9, 45.0));
+        assert_eq!(&flap.heights[..3], &[-9.0, -17.0, -24.0]);
+        let window = 2 * flap.frames;
+        let aims = aims(&bands, (0.0, 380.0), &flap, window);
+        let mut unsafe_anywhere = 0;
+        for (t, &(lo, hi)) in aims.iter().enumerate() {
+            assert!(lo <= hi, "step {t}: {lo} > {hi}");
+            if lo == hi {
+                // No height is safe to flap from: the pilot flaps at the gap's bottom only.
+                continue;
+            }
+            for (j, (b, dy)) in bands[t..].iter().zip(&flap.heights).enumerate() {
+                if lo + dy < b.lo {
+                    unsafe_anywhere += 1;
+                    eprintln!(
+                        "step {t}: a flap from {lo} is at {} at step {}",
+                        lo + dy,
+                        t + j
+                    );
+                }
+            }
+        }
+        assert_eq!(unsafe_anywhere, 0);
+        // In the high gap's last frames the pilot leans to its bottom: a flap from 145 (one
+        // rise below the top) on step 31 would be back at 145 on step 49, in the low pipe, and
+        // one on the last step would still be 9 px above the low gap's top 17 frames later.
+        assert_eq!(aims[31], (170.0, 176.0));
+        assert_eq!(aims[32], (176.0, 176.0));
+        // Away from the change, the aim is as before: one rise below each gap's top.
+        assert_eq!(aims[15], (145.0, 176.0));
+        assert_eq!(aims[55], (215.0, 246.0));
     }
 
     #[test]
