@@ -128,8 +128,9 @@ pub struct Options {
     pub clearance: f64,
     /// How pipes not yet on screen are imagined.
     pub unseen: UnseenPipes,
-    /// Fraction of samples that refine one of the best plans found so far (one action
-    /// changed shortly before it crashed) instead of drawing a new θ; 0 = none (the paper).
+    /// Fraction of samples that refine one of the best plans found so far (one action changed
+    /// before it crashed, half the time among the 12 before the crash) instead of drawing a
+    /// new θ; 0 = none (the paper).
     pub refine: f64,
     /// Fraction of sampled plans handed to the world's closed-loop pilot
     /// ([`Simulator::pilot`](crate::Simulator::pilot)) after a prefix of 1 + U{0..=prefix}

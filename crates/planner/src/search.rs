@@ -244,7 +244,8 @@ impl<'a, S: Simulator> Search<'a, S> {
 
     /// One sample and its plan(s): one rollout, or one per first action when paired. With
     /// probability [`Options::refine`] the plan is one of the best found so far with one
-    /// action changed, shortly before it crashed (or anywhere, if it survived); otherwise
+    /// action changed before it crashed (half the time among the 12 actions before the crash),
+    /// or anywhere if it survived; otherwise
     /// θ ~ Dirichlet(α) and the plan ~ Categorical(θ).
     fn sample(&self, index: u64, out: &mut Vec<Outcome>) {
         let mut rng = sample_rng(self.seed, index);
@@ -307,7 +308,14 @@ impl<'a, S: Simulator> Search<'a, S> {
         let (_, (parent, trouble)) =
             elite.get((rng.next_u64() % elite.len().max(1) as u64) as usize)?;
         let steps = *trouble;
-        let window = steps.clamp(1, 12) as u64;
+        // Half the refinements change one of the 12 actions before the crash; the other half
+        // any action before it, since a crash can be sealed many frames earlier (a flap in a
+        // high gap that leaves the bird too little time to fall to a low one).
+        let window = if rng.next_u64() & 1 == 0 {
+            steps.clamp(1, 12)
+        } else {
+            steps.max(1)
+        } as u64;
         let step = if steps >= parent.h {
             2 + (rng.next_u64() % (parent.h.max(2) as u64 - 1)) as usize
         } else {

@@ -360,6 +360,58 @@ fn carried_plans_keep_a_plan_that_sampling_would_not_find() {
     );
 }
 
+/// The pilot idles throughout, and a plan dies at step 40 unless it flapped at step 8: past
+/// any sampled prefix, so only a refinement that changes an action long before the crash
+/// saves it.
+struct Sealed;
+
+impl Simulator for Sealed {
+    type State = bool;
+    fn num_actions(&self) -> usize {
+        2
+    }
+    fn start(&self, _rng: &mut FastRng) -> bool {
+        false
+    }
+    fn step(&self, flapped_at_8: &mut bool, t: usize, a: usize, _rng: &mut FastRng) -> Contact {
+        if t == 8 {
+            *flapped_at_8 = a == 1;
+        }
+        contact(t >= 40 && !*flapped_at_8)
+    }
+    fn pilot(&self, _s: &bool, _t: usize) -> Option<usize> {
+        Some(0)
+    }
+}
+
+#[test]
+fn refinement_reaches_an_action_long_before_the_crash_it_sealed() {
+    let opts = Options {
+        initial_horizon: 45,
+        ..Options::improved()
+    };
+    let d = decide(&Sealed, &[1.0, 1.0], Budget::Samples(256), &opts, 3, &[]);
+    assert!(d.survivors > 0, "{d:?}");
+    assert_eq!(
+        d.plan.get(7),
+        Some(&1),
+        "the surviving plan flaps at step 8"
+    );
+    let unrefined = Options {
+        refine: 0.0,
+        ..opts
+    };
+    let d = decide(
+        &Sealed,
+        &[1.0, 1.0],
+        Budget::Samples(256),
+        &unrefined,
+        3,
+        &[],
+    );
+    assert_eq!(d.survivors, 0, "no sampled plan flaps there");
+}
+
 #[test]
 fn best_plan_replays_to_the_longest_rollout() {
     let toy = Toy {
