@@ -14,8 +14,9 @@
 //!
 //! The pilot ([`Simulator::pilot`]) is the rule of thumb a player starts from: flap when
 //! idling would take the bird below its aim, a height in the gap it must pass next (or in
-//! every gap of the next flap cycle) that leaves room for one flap's rise above it. Each
-//! rollout draws its aim, so plans differ in how high they fly.
+//! every gap of the next flap cycle) that leaves room for one flap's rise above it, and no
+//! higher than where a flap's course still clears every upper pipe ahead. Each rollout draws
+//! its aim, so plans differ in how high they fly.
 
 use crate::sampling::{FastRng, gaussian, uniform};
 use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};

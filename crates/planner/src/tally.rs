@@ -70,7 +70,7 @@ impl Tally {
             first: Some(a as u8),
             ..o.plan
         };
-        // Where the plan first crashed or came close: a change shortly before can save it.
+        // Where the plan first crashed or came close: a change before it can save it.
         keep_best(&mut self.elite, ELITE, o.value(), (parent, o.clear));
     }
 
