@@ -123,17 +123,17 @@ struct FlapCourse {
 fn flap_course(model: &FittedModel, max_fall: f64, limit: usize) -> FlapCourse {
     let mut v = model.next_velocity(0.0, None, 1);
     let mut heights = vec![v];
-    let mut frames = 0;
+    let mut stops_rising = None;
     let mut since = 0;
     while heights.len() < limit.max(1) {
         v = model.next_velocity(v, Some(since), 0).min(max_fall);
         since += 1;
-        if frames == 0 && v >= 0.0 && since >= model.flap.path.len() {
-            frames = heights.len();
+        if stops_rising.is_none() && v >= 0.0 && since >= model.flap.path.len() {
+            stops_rising = Some(heights.len());
         }
         heights.push(heights[heights.len() - 1] + v);
     }
-    let frames = if frames == 0 { heights.len() } else { frames };
+    let frames = stops_rising.unwrap_or(heights.len());
     let rise = -heights[..frames].iter().copied().fold(0.0, f64::min);
     let mut peak_from = heights.clone();
     for j in (0..peak_from.len().saturating_sub(1)).rev() {
