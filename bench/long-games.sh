@@ -3,8 +3,10 @@
 # 10,000 pipes, one JSON file per game so a run can be stopped and resumed (or split across
 # machines) and games already played are kept. `python3 bench/long_games.py` prints the table.
 # Usage: bash bench/long-games.sh [ROW ...] with rows uniform-n256, cnn-n32, uniform-eps1.5
-# (default: all), and uniform-n32 (the CNN row's budget without the CNN).
-# Environment: GAMES (20), CAP (10000), PBBOT (target/release/pbbot).
+# (default: all), uniform-n32 (the CNN row's budget without the CNN) and cnn-n32-viability
+# (the CNN row with `--viability true`).
+# Environment: GAMES (20), CAP (10000), PBBOT (target/release/pbbot), LIST (game indices to
+# play instead of all, e.g. "2 9 15").
 # The ε row is a wall-clock budget: run it on an otherwise idle machine, one game per core.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,13 +19,20 @@ for row in "${rows[@]}"; do
   case $row in
     uniform-n256) agent=(--agent pb-uniform --budget-samples 256) ;;
     cnn-n32) agent=(--agent pb-cnn --budget-samples 32 --prior models/prior-default.safetensors) ;;
+    cnn-n32-viability) agent=(--agent pb-cnn --budget-samples 32 --prior models/prior-default.safetensors --viability true) ;;
     uniform-n32) agent=(--agent pb-uniform --budget-samples 32) ;;
     uniform-eps1.5) agent=(--agent pb-uniform --budget-ms 1.5) ;;
     *) echo "unknown row $row" >&2; exit 2 ;;
   esac
   dir=results/long/$row-cap$cap
   mkdir -p "$dir"
-  for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
+  if [ -n "${LIST:-}" ]; then
+    read -r -a list <<<"$LIST"
+  else
+    list=()
+    for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do list+=("$k"); done
+  fi
+  for k in "${list[@]}"; do
     file=$dir/game-$k.json
     [ -s "$file" ] && continue
     echo "== $row game $k"

@@ -6,8 +6,42 @@ use std::io::Write;
 use std::path::Path;
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced, then
-/// renamed over the target, so a crash never leaves a half-written file.
+/// renamed over the target, so a crash never leaves a half-written file. A symbolic link
+/// keeps pointing where it did: the file it names is the one replaced. What is not a file to
+/// replace — a device, a FIFO, a stream such as `/dev/stdout` (a link into `/proc` or `/dev`)
+/// — is written in place, appending, as a shell redirect would.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let Ok(meta) = std::fs::symlink_metadata(path) else {
+        return replace(path, bytes);
+    };
+    if meta.file_type().is_symlink() {
+        let to = std::fs::read_link(path)?;
+        if to.starts_with("/proc") || to.starts_with("/dev") {
+            return append_in_place(path, bytes);
+        }
+        return match std::fs::metadata(path) {
+            Ok(m) if m.is_file() => replace(&std::fs::canonicalize(path)?, bytes),
+            Ok(m) if !m.is_dir() => append_in_place(path, bytes),
+            // A dangling link (or one to a folder, which fails as a folder does).
+            _ => replace(path, bytes),
+        };
+    }
+    if meta.is_file() || meta.is_dir() {
+        replace(path, bytes)
+    } else {
+        append_in_place(path, bytes)
+    }
+}
+
+/// Writes to an existing stream or device.
+fn append_in_place(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut f = std::fs::OpenOptions::new().append(true).open(path)?;
+    f.write_all(bytes)?;
+    f.flush()
+}
+
+/// The temporary-file-and-rename write of [`atomic_write`].
+fn replace(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())

@@ -33,3 +33,39 @@ fn atomic_writes_leave_no_temporary_behind_and_clear_stale_ones() {
     assert!(left.is_empty(), "{left:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn links_keep_their_targets_and_streams_are_written_in_place() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = std::env::temp_dir().join(format!("pbbot-inplace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A link to a results file: the file is replaced, the link stays a link.
+    let real = dir.join("run-7.json");
+    let link = dir.join("latest.json");
+    std::fs::write(&real, b"old").unwrap();
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    files::atomic_write(&link, b"new").unwrap();
+    assert!(link.is_symlink());
+    assert_eq!(std::fs::read(&real).unwrap(), b"new");
+    // A FIFO (as `/dev/stdout` is when piped): the reader gets the bytes, the FIFO stays one.
+    let fifo = dir.join("pipe");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || std::fs::read(&fifo).unwrap())
+        };
+        files::atomic_write(&fifo, b"streamed").unwrap();
+        assert_eq!(reader.join().unwrap(), b"streamed");
+        assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    }
+    // /dev/null takes the bytes and stays a device.
+    files::atomic_write(std::path::Path::new("/dev/null"), b"gone").unwrap();
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -17,6 +17,13 @@ fn decisions(c: &mut Criterion) {
                 ..Options::improved()
             },
         ),
+        (
+            "improved-viability",
+            Options {
+                viability: true,
+                ..Options::improved()
+            },
+        ),
         ("paper", Options::paper()),
     ];
     let mut group = c.benchmark_group("decision_n256");

@@ -16,9 +16,12 @@
 //! idling would take the bird below its aim, a height in the gap it must pass next (or in
 //! every gap of the next flap cycle) that leaves room for one flap's rise above it, and no
 //! higher than where a flap's course still clears every upper pipe ahead. Each rollout draws
-//! its aim, so plans differ in how high they fly.
+//! its aim, so plans differ in how high they fly. Where a backward pass over the whole horizon
+//! ([`Options::viability`]) finds that the rule's action leads where no course survives and
+//! the other action does not, the pilot takes the other.
 
 use crate::sampling::{FastRng, gaussian, uniform};
+use crate::viable::{MeanDynamics, Viability};
 use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};
 use flappy::{Observation, splitmix64};
 use physics::{EffectKind, Estimate, FittedModel, Observer};
@@ -92,6 +95,8 @@ pub struct FlappySim {
     /// next pipe the bird will be in, less one flap's rise at the top, so a flap at the aim
     /// clears the upper pipe ([`Options::pilot`]); None without a pilot.
     aims: Option<Vec<(f64, f64)>>,
+    /// Where some course survives, to overrule the pilot ([`Options::viability`]).
+    viable: Option<Viability>,
 }
 
 /// Lowest and highest aim of the pilot, as fractions of its range: a spread of aims gives the
@@ -363,6 +368,34 @@ impl FlappySim {
                 band.lo = band.lo.max(0.0);
             }
         }
+        // The pass steps the mean velocities, not a path's moves nor noisy draws: there the
+        // rule plays alone.
+        let viable =
+            (aims.is_some() && opts.viability && !noisy && model.flap.kind != EffectKind::Path)
+                .then(|| {
+                    // Imagined pipes as the span of the gaps seen.
+                    let land: Vec<(f64, f64)> = bands
+                        .iter()
+                        .map(|b| {
+                            let (mut lo, mut hi) = (b.lo, b.hi);
+                            if b.unseen >= 0 && !gap_support.is_empty() {
+                                lo = lo.max(lowest);
+                                hi = hi.min(highest + gap_span);
+                            }
+                            (lo, hi)
+                        })
+                        .collect();
+                    let dynamics = MeanDynamics {
+                        gravity: model.idle.gamma.mean,
+                        max_fall,
+                        flap: model.flap.gamma.mean,
+                        flap_sets: model.flap.kind == EffectKind::Set,
+                    };
+                    // The rollouts' margins: growing above since the last flap, one frame's below.
+                    let below = margins.get(1).copied().unwrap_or(0.0);
+                    Viability::new(&land, dynamics, &margins, below)
+                })
+                .flatten();
         FlappySim {
             y0: obs.bird.y,
             v0: velocity,
@@ -388,6 +421,7 @@ impl FlappySim {
                 .map_or(usize::MAX, |s| s.saturating_add(1)),
             ceiling_clamp: model.ceiling == physics::Ceiling::Clamp,
             aims,
+            viable,
         }
     }
 
@@ -445,7 +479,11 @@ impl Simulator for FlappySim {
         // Never flap above `lo` (one rise below the gap's top): a bird that would cross both
         // its aim and `lo` in one frame flaps the frame after.
         let target = (lo + s.aim * (hi - lo)).max(lo + fall).min(hi);
-        Some(usize::from(s.y + fall > target))
+        let rule = usize::from(s.y + fall > target);
+        Some(match &self.viable {
+            Some(viable) => viable.steer(rule, t, s.v, s.y + fall, s.y + self.flap_mean),
+            None => rule,
+        })
     }
 
     #[inline(always)]
@@ -519,6 +557,13 @@ impl Simulator for FlappySim {
 /// hovering play (pipes on screen, the physics fitted), as a decision under `opts` sees it.
 /// `pbbot bench` and `cargo bench -p planner` measure decisions here.
 pub fn mid_game(opts: &Options) -> FlappySim {
+    let (observer, obs) = mid_game_view();
+    FlappySim::new(&observer, &obs, opts)
+}
+
+/// What the bird has seen by [`mid_game`]'s decision, to build its world from (`pbbot bench`
+/// times that too).
+pub fn mid_game_view() -> (Observer, Observation) {
     let mut env = flappy::Env::new(flappy::Preset::Dqn.rules(), flappy::Limits::default());
     let (mut obs, _) = env.reset(5);
     let mut observer = Observer::new();
@@ -528,7 +573,7 @@ pub fn mid_game(opts: &Options) -> FlappySim {
         obs = env.step(a).obs;
         observer.observe(a.index(), &obs);
     }
-    FlappySim::new(&observer, &obs, opts)
+    (observer, obs)
 }
 
 #[cfg(test)]

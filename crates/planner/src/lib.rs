@@ -35,6 +35,7 @@ pub mod record;
 pub mod sampling;
 mod search;
 mod tally;
+mod viable;
 
 pub use options::{
     AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, MAX_WORLD_HORIZON, Mode, Options,

@@ -147,6 +147,13 @@ pub struct Options {
     /// default ones (at most [`MAX_WORLD_HORIZON`]). 0 = frames as given (the paper).
     #[serde(default)]
     pub horizon_pipes: f64,
+    /// The pilot looks past the next gap: a backward pass over the whole horizon marks, per
+    /// future step and velocity, the heights from which some course at the mean impulses
+    /// survives, and where the pilot's action leads outside them and the other action does
+    /// not, the pilot takes the other (so a low gap close behind high ones is met by leaving
+    /// the high one early). false = the rule of thumb alone.
+    #[serde(default)]
+    pub viability: bool,
 }
 
 /// Longest horizon [`Options::horizon_pipes`] stretches to, in frames.
@@ -174,6 +181,7 @@ impl Options {
             pilot: 0.0,
             prefix: 0,
             horizon_pipes: 0.0,
+            viability: false,
         }
     }
 
@@ -182,7 +190,8 @@ impl Options {
     /// carried over between decisions and refined within one, mean impulses with a clearance
     /// margin of 4.5σ, unseen pipes as the span of the gaps seen, an initial horizon of 60
     /// frames, and plans handed to the world's pilot after a sampled prefix of up to 1 + 4
-    /// actions.
+    /// actions. [`Options::viability`] stays off: it fixes the crashes it was built for but
+    /// costs noisy worlds games and halves the rollouts' speed (README, ablation).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,

@@ -805,3 +805,62 @@ fn the_improved_planner_passes_100_pipes_in_every_variant_world() {
         }
     });
 }
+
+#[test]
+fn the_viability_pass_takes_the_pilot_from_high_gaps_into_a_low_one() {
+    use flappy::{BirdBox, Observation, PipeView};
+    use physics::Observer;
+    use planner::flappy_sim::FlappySim;
+    // A state from a PB-CNN game that crashed (dqn rules, 10,000-pipe row, game 14): the bird
+    // rising at 2 px a frame, a gap with top 100 ahead and, 36 frames behind it, one with top
+    // 170. Only courses that climb to the high gap's top and fall ~30 frames survive.
+    let mut env = flappy::Env::new(Preset::Dqn.rules(), Limits::default());
+    let (mut obs, _) = env.reset(5);
+    let mut observer = Observer::new();
+    observer.new_game(&obs);
+    for _ in 0..150 {
+        let a = flappy::agents::hover(&obs);
+        obs = env.step(a).obs;
+        observer.observe(a.index(), &obs);
+    }
+    let at = |y: f64, dx: f64| {
+        let pipe = |x: f64, top: f64| PipeView {
+            x: x + dx,
+            width: 52.0,
+            gap_top: top,
+            gap_bottom: top + 100.0,
+        };
+        Observation::new(
+            BirdBox { y, ..obs.bird },
+            &[pipe(142.0, 100.0), pipe(286.0, 170.0)],
+            obs.ground_y,
+            obs.screen_width,
+            obs.screen_height,
+        )
+    };
+    // The model keeps what it fitted across games; two frames give the bird's velocity.
+    observer.new_game(&at(115.0, 4.0));
+    observer.observe(0, &at(113.0, 0.0));
+    assert_eq!(observer.velocity(), -2.0);
+    let survivors = |viability: bool| {
+        let opts = Options {
+            viability,
+            ..Options::improved()
+        };
+        let sim = FlappySim::new(&observer, &at(113.0, 0.0), &opts);
+        (0..32)
+            .filter(|&seed| {
+                let mut rng = sample_rng(13, seed);
+                let mut state = sim.start(&mut rng);
+                (1..=opts.horizon_cap).all(|t| {
+                    let a = sim.pilot(&state, t).expect("a pilot");
+                    sim.step(&mut state, t, a, &mut rng) >= 0.0
+                })
+            })
+            .count()
+    };
+    // The rule alone, at every aim, flaps last at the high gap's bottom and meets the low
+    // pipe's top; overruled where the pass sees no course, it dives in time.
+    assert_eq!(survivors(false), 0);
+    assert_eq!(survivors(true), 32);
+}

@@ -93,6 +93,10 @@ pub(crate) struct AgentArgs {
     /// to move this many spacings, where that is longer (0 = frames as given, the paper).
     #[arg(long, value_name = "PIPES")]
     pub horizon_pipes: Option<f64>,
+    /// Override: the pilot defers to a backward pass over the whole horizon where its action
+    /// leads somewhere no course survives and the other does not (true/false).
+    #[arg(long)]
+    pub viability: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -149,6 +153,7 @@ impl AgentArgs {
         o.carry = self.carry.unwrap_or(o.carry);
         o.impulses = self.impulses.unwrap_or(o.impulses);
         o.unseen = self.unseen.unwrap_or(o.unseen);
+        o.viability = self.viability.unwrap_or(o.viability);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!("--pilot must be a fraction in [0, 1], got {f}");
@@ -295,6 +300,7 @@ impl AgentArgs {
             pilot: None,
             prefix: None,
             horizon_pipes: None,
+            viability: None,
             round: None,
             parallel_samples: false,
         }

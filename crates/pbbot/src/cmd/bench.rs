@@ -6,7 +6,7 @@ use crate::summary::median;
 use anyhow::{Result, bail};
 use flappy::render::{FRAME_LEN, render80};
 use flappy::{Action, Env, Limits, Preset};
-use planner::flappy_sim::{FlappySim, mid_game};
+use planner::flappy_sim::{FlappySim, mid_game, mid_game_view};
 use planner::{Budget, Options, decide};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -27,6 +27,12 @@ struct Report {
     decisions_per_s_n256: f64,
     /// Plans drawn per millisecond within an ε = 1.5 ms decision, one core.
     plans_per_ms_eps1_5: f64,
+    /// Worlds built per second for that decision (bands and the pilot's aims), one core.
+    world_builds_per_s: f64,
+    /// The same with the viability pass (`--viability true`), measured in the same run.
+    world_builds_per_s_viability: f64,
+    /// Plan-steps per second of the decision with the viability pass steering the pilot.
+    rollout_steps_per_s_viability: f64,
     /// Median of single-stack CNN forward passes (batch 1), milliseconds.
     prior_forward_ms: f64,
     /// Training throughput of the CNN (batch 32, Adam), pairs per second.
@@ -134,6 +140,26 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
             })
             .collect::<Vec<_>>(),
     );
+    let (observer, obs) = mid_game_view();
+    let builds = scaled(2000.0);
+    let world_builds = |opts: &Options| {
+        rate(a.repeats, || {
+            for _ in 0..builds {
+                black_box(FlappySim::new(&observer, &obs, opts));
+            }
+            builds
+        })
+    };
+    let viability = Options {
+        viability: true,
+        ..improved
+    };
+    let world_builds_per_s = world_builds(&improved);
+    let world_builds_per_s_viability = world_builds(&viability);
+    let sim_viability = FlappySim::new(&observer, &obs, &viability);
+    let rollout_steps_per_s_viability = rate(a.repeats, || {
+        rollout_steps(&sim_viability, &viability, scaled(2e4), 1)
+    });
     let (prior_forward_ms, prior_train_samples_per_s) = prior_speed(a.repeats, a.scale);
     let report = Report {
         env_steps_per_s,
@@ -143,6 +169,9 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         rollout_steps_per_s_all_cores,
         decisions_per_s_n256,
         plans_per_ms_eps1_5,
+        world_builds_per_s,
+        world_builds_per_s_viability,
+        rollout_steps_per_s_viability,
         prior_forward_ms,
         prior_train_samples_per_s,
         cores,
@@ -178,6 +207,18 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         println!(
             "plans/ms at ε = 1.5 ms (1 core)      {:>14.1}",
             report.plans_per_ms_eps1_5
+        );
+        println!(
+            "worlds built/s (1 core)              {:>14.0}",
+            report.world_builds_per_s
+        );
+        println!(
+            "  the same, with the viability pass   {:>14.0}",
+            report.world_builds_per_s_viability
+        );
+        println!(
+            "rollout plan-steps/s, viability pass {:>14.0}",
+            report.rollout_steps_per_s_viability
         );
         println!(
             "CNN prior forward (batch 1), ms       {:>14.3}",
