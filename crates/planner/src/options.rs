@@ -190,8 +190,8 @@ impl Options {
     /// carried over between decisions and refined within one, mean impulses with a clearance
     /// margin of 4.5σ, unseen pipes as the span of the gaps seen, an initial horizon of 60
     /// frames, and plans handed to the world's pilot after a sampled prefix of up to 1 + 4
-    /// actions. [`Options::viability`] stays off: it fixes the crashes it was built for but
-    /// costs noisy worlds games and halves the rollouts' speed (README, ablation).
+    /// actions. [`Options::viability`] stays off: it fixed the crashes it was built for, but
+    /// a screen on noisy worlds lost games with it and it slows the rollouts (README).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,
