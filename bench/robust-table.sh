@@ -8,11 +8,16 @@
 # Environment: GAMES, CAP, SAMPLES; ONLY="name ..." runs just those rows (e.g. "flap-noise");
 # THREADS=n plays n games at a time (default: all cores; results do not depend on it);
 # PER_GAME=1 writes one file per game instead (resumable; WORKERS=n WORKER=i split a row).
+# OUT_DIR=dir writes the rows there instead of results/robust (the physics files are still read
+# from results/robust), so a planner's rows can sit beside another's; FLAGS="..." adds planner
+# flags to every game (e.g. FLAGS="--viability true").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what=${1:-table}
 bin=${2:-target/release/pbbot}
 out=results/robust
+rows=${OUT_DIR:-$out}
+read -r -a flags <<< "${FLAGS:-}"
 games=${GAMES:-20}
 cap=${CAP:-1000}
 samples=${SAMPLES:-1024}
@@ -22,24 +27,25 @@ threads=()
 run() {
   local name=$1; shift
   if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
-  local file="$out/$name-n$samples-cap$cap.json"
+  mkdir -p "$rows"
+  local file="$rows/$name-n$samples-cap$cap.json"
   [ -s "$file" ] && { echo "have $file"; return; }
   if [ -n "${PER_GAME:-}" ]; then
     # One file per game in $out/NAME-nN-capC/, so a long row can be stopped and resumed or
     # split across cores (WORKERS=n WORKER=i); robust_table.py reads either form.
-    local dir="$out/$name-n$samples-cap$cap"
+    local dir="$rows/$name-n$samples-cap$cap"
     mkdir -p "$dir"
     for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
       [ -s "$dir/game-$k.json" ] && continue
       echo "== $name game $k"
       "$bin" eval --agent pb-uniform --budget-samples "$samples" --games 1 --first-game "$k" \
-        --seed 0 --max-score "$cap" --threads 1 "$@" --json --out "$dir/game-$k.json" >/dev/null
+        --seed 0 --max-score "$cap" --threads 1 "$@" "${flags[@]}" --json --out "$dir/game-$k.json" >/dev/null
     done
     return
   fi
   echo "== $name"
   "$bin" eval --agent pb-uniform --budget-samples "$samples" --games "$games" --seed 0 \
-    --max-score "$cap" "${threads[@]}" "$@" --json --out "$file"
+    --max-score "$cap" "${threads[@]}" "$@" "${flags[@]}" --json --out "$file"
 }
 if [ "$what" = ablation ]; then
   samples=${SAMPLES:-256} cap=${CAP:-300}

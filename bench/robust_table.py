@@ -14,7 +14,11 @@ from per_game import game_files, merged
 
 
 def fields_of(physics, out):
+    # A row directory such as results/robust/planner-<commit>/ holds results only: its
+    # physics files are those of results/robust.
     toml = os.path.join(out, physics + ".toml")
+    if not os.path.exists(toml):
+        toml = os.path.join("results", "robust", physics + ".toml")
     if not os.path.exists(toml):
         return "none (dqn)"
     return ", ".join(
