@@ -112,6 +112,15 @@ pub struct Decision {
     pub survivors_by_first: Vec<u64>,
     /// Plans simulated per first action.
     pub trials_by_first: Vec<u64>,
+    /// Per first action, its best plan's value (steps survived, plus steps before it first
+    /// came inside a clearance margin, plus half its closest approach in margins): what the
+    /// longest-survival rule and its fallback compare. 0 where none was simulated.
+    #[serde(default)]
+    pub value_by_first: Vec<f64>,
+    /// Per first action, the actions of its best plan (empty where none was simulated): what
+    /// the chosen action was weighed against, for reading a trace.
+    #[serde(default)]
+    pub best_by_first: Vec<Vec<u8>>,
     /// True if no plan survived (the fallback chose, except under the quantile rule).
     pub fell_back: bool,
     /// Simulated plan-steps (for throughput figures).

@@ -363,6 +363,9 @@ impl<'a, S: Simulator> Search<'a, S> {
                 _ => Some(b),
             })
             .map_or_else(Vec::new, |(_, p)| replay(p));
+        let best_by_first = (0..self.k)
+            .map(|a| t.best[a].first().map_or_else(Vec::new, |(_, p)| replay(p)))
+            .collect();
         let kept = t.best[action]
             .iter()
             .take(self.opts.carry)
@@ -379,6 +382,8 @@ impl<'a, S: Simulator> Search<'a, S> {
             alpha: self.alpha,
             survivors_by_first: t.survivors[..self.k].to_vec(),
             trials_by_first: t.trials[..self.k].to_vec(),
+            value_by_first: t.longest[..self.k].to_vec(),
+            best_by_first,
             fell_back,
             plan_steps: t.plan_steps,
             elapsed_ns: start.elapsed().as_nanos() as u64,

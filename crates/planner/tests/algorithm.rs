@@ -864,3 +864,31 @@ fn the_viability_pass_takes_the_pilot_from_high_gaps_into_a_low_one() {
     assert_eq!(survivors(false), 0);
     assert_eq!(survivors(true), 32);
 }
+
+#[test]
+fn a_decision_shows_what_each_first_action_was_weighed_by() {
+    let toy = Toy {
+        k: 2,
+        dies_if_first: Some(0),
+        all_die: false,
+    };
+    let d = decide(
+        &toy,
+        &[1.0, 1.0],
+        Budget::Samples(50),
+        &Options::improved(),
+        4,
+        &[],
+    );
+    assert_eq!(d.best_by_first.len(), 2);
+    for (a, plan) in d.best_by_first.iter().enumerate() {
+        assert_eq!(usize::from(plan[0]), a, "{:?}", d.best_by_first);
+    }
+    // Action 0 first dies at once: no step survived, none clear, no margin ever entered.
+    assert_eq!(d.best_by_first[0], vec![0]);
+    assert_eq!(d.value_by_first[0], 0.5);
+    // The other survives its whole horizon clear of every margin: 2h + 1/2, and is chosen.
+    let h = d.best_by_first[1].len() as f64;
+    assert_eq!(d.value_by_first[1], 2.0 * h + 0.5);
+    assert_eq!(d.action, 1);
+}
