@@ -31,7 +31,7 @@ run() {
   local file="$rows/$name-n$samples-cap$cap.json"
   [ -s "$file" ] && { echo "have $file"; return; }
   if [ -n "${PER_GAME:-}" ]; then
-    # One file per game in $out/NAME-nN-capC/, so a long row can be stopped and resumed or
+    # One file per game in $rows/NAME-nN-capC/, so a long row can be stopped and resumed or
     # split across cores (WORKERS=n WORKER=i); robust_table.py reads either form.
     local dir="$rows/$name-n$samples-cap$cap"
     mkdir -p "$dir"
