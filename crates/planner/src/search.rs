@@ -356,16 +356,17 @@ impl<'a, S: Simulator> Search<'a, S> {
             rollout::<S, true>(self.sim, plan, self.carried, &mut actions);
             actions
         };
+        let best_by_first: Vec<Vec<u8>> = (0..self.k)
+            .map(|a| t.best[a].first().map_or_else(Vec::new, |(_, p)| replay(p)))
+            .collect();
+        // The best plan over all first actions is one of those (ties: the earlier action).
         let plan = (0..self.k)
-            .filter_map(|a| t.best[a].first())
-            .fold(None::<&(f64, Plan)>, |best, b| match best {
+            .filter_map(|a| t.best[a].first().map(|b| (b.0, a)))
+            .fold(None::<(f64, usize)>, |best, b| match best {
                 Some(x) if x.0 >= b.0 => Some(x),
                 _ => Some(b),
             })
-            .map_or_else(Vec::new, |(_, p)| replay(p));
-        let best_by_first = (0..self.k)
-            .map(|a| t.best[a].first().map_or_else(Vec::new, |(_, p)| replay(p)))
-            .collect();
+            .map_or_else(Vec::new, |(_, a)| best_by_first[a].clone());
         let kept = t.best[action]
             .iter()
             .take(self.opts.carry)
