@@ -548,8 +548,8 @@ impl Simulator for FlappySim {
         let inv = &self.inv_margins;
         let above = (s.y - lo) * inv[s.since_flap.min(inv.len() - 1)];
         let below = (hi - s.y) * inv[1.min(inv.len() - 1)];
-        let room = above.min(below);
-        if room < 1.0 { room } else { CLEAR }
+        // Clear steps say how clear too, for plans ranked by room (`Options::prefer_room`).
+        above.min(below)
     }
 }
 

@@ -154,6 +154,13 @@ pub struct Options {
     /// the high one early). false = the rule of thumb alone.
     #[serde(default)]
     pub viability: bool,
+    /// Clear plans are told apart by their room: a plan's value counts its closest approach
+    /// in margins however far beyond one it stays, so of two first actions whose best plans
+    /// both keep clear of every margin, the one that keeps more room wins (and is carried and
+    /// refined), rather than the one with more survivors. false = every clear plan of a
+    /// length ties. Only worlds with clearance margins (fitted noise) tell plans apart so.
+    #[serde(default)]
+    pub prefer_room: bool,
 }
 
 /// Longest horizon [`Options::horizon_pipes`] stretches to, in frames.
@@ -182,6 +189,7 @@ impl Options {
             prefix: 0,
             horizon_pipes: 0.0,
             viability: false,
+            prefer_room: false,
         }
     }
 

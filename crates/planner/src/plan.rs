@@ -59,7 +59,8 @@ pub(crate) struct Outcome {
     pub(crate) steps: usize,
     /// Steps before the plan first came within an obstacle's margin (at most `steps`).
     pub(crate) clear: usize,
-    /// The smallest clearance while alive, in margins, at most 1.
+    /// The smallest clearance while alive, in margins: at most 1 unless
+    /// [`Options::prefer_room`](crate::Options::prefer_room).
     pub(crate) closest: f64,
     pub(crate) survived: bool,
     pub(crate) counts: [u32; MAX_ACTIONS],
@@ -74,9 +75,16 @@ impl Outcome {
     }
 
     /// The score with the closest approach as a fraction below one: of two plans with the
-    /// same score, the one that kept more room.
+    /// same score, the one that kept more room. Approaches inside the margin fill [0, ½),
+    /// room beyond it (c margins) ½ + 0.49 · (1 − 1/c), so the fraction stays below one.
     #[inline]
     pub(crate) fn value(&self) -> f64 {
-        self.score() as f64 + 0.5 * self.closest.clamp(0.0, 1.0)
+        let c = self.closest.max(0.0);
+        let fraction = if c <= 1.0 {
+            0.5 * c
+        } else {
+            0.5 + 0.49 * (1.0 - 1.0 / c)
+        };
+        self.score() as f64 + fraction
     }
 }

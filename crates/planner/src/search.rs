@@ -12,12 +12,14 @@ use std::time::{Duration, Instant};
 
 /// Simulates `plan`. An action is drawn at every step even when something else decides it, so
 /// paired and refined rollouts consume identical random streams. With `RECORD`, the actions are pushed to
-/// `record`.
+/// `record`. With `roomy`, the closest approach counts room beyond the margin too
+/// ([`Options::prefer_room`]).
 pub(crate) fn rollout<S: Simulator, const RECORD: bool>(
     sim: &S,
     plan: &Plan,
     carried: &[Vec<u8>],
     record: &mut Vec<u8>,
+    roomy: bool,
 ) -> Outcome {
     let mut rng = plan.rng;
     let k = sim.num_actions();
@@ -30,7 +32,7 @@ pub(crate) fn rollout<S: Simulator, const RECORD: bool>(
     let (mut flipped, mut next_flip) = (0, flip_step(0));
     let mut state = sim.start(&mut rng);
     // Locals rather than the outcome's fields, so the loop keeps them in registers.
-    let (mut steps, mut clear, mut closest) = (plan.h, plan.h, 1.0f64);
+    let (mut steps, mut clear, mut closest) = (plan.h, plan.h, f64::INFINITY);
     let mut counts = [0u32; MAX_ACTIONS];
     let mut first = 0;
     for t in 1..=plan.h {
@@ -60,11 +62,14 @@ pub(crate) fn rollout<S: Simulator, const RECORD: bool>(
                 steps = t - 1;
                 break;
             }
-            // room is in [0, 1) here: a plain compare, no NaN to handle.
-            if room < closest {
-                closest = room;
-            }
         }
+        // A plain compare: a NaN room (exactly at an edge without a margin) reads as clear.
+        if room < closest {
+            closest = room;
+        }
+    }
+    if !roomy {
+        closest = closest.min(1.0);
     }
     Outcome {
         plan: *plan,
@@ -192,7 +197,13 @@ impl<'a, S: Simulator> Search<'a, S> {
                 flips: [0; MAX_FLIPS],
                 flip_count: 0,
             };
-            let outcome = rollout::<S, false>(self.sim, &plan, carried, &mut Vec::new());
+            let outcome = rollout::<S, false>(
+                self.sim,
+                &plan,
+                carried,
+                &mut Vec::new(),
+                self.opts.prefer_room,
+            );
             self.tally.absorb(&outcome);
         }
     }
@@ -287,6 +298,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                     &forced,
                     self.carried,
                     &mut Vec::new(),
+                    self.opts.prefer_room,
                 ));
             }
         } else {
@@ -295,6 +307,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                 &plan,
                 self.carried,
                 &mut Vec::new(),
+                self.opts.prefer_room,
             ));
         }
     }
@@ -353,7 +366,13 @@ impl<'a, S: Simulator> Search<'a, S> {
         let (action, fell_back) = t.choose(self.opts, self.h);
         let replay = |plan: &Plan| {
             let mut actions = Vec::with_capacity(plan.h);
-            rollout::<S, true>(self.sim, plan, self.carried, &mut actions);
+            rollout::<S, true>(
+                self.sim,
+                plan,
+                self.carried,
+                &mut actions,
+                self.opts.prefer_room,
+            );
             actions
         };
         let best_by_first: Vec<Vec<u8>> = (0..self.k)

@@ -892,3 +892,52 @@ fn a_decision_shows_what_each_first_action_was_weighed_by() {
     assert_eq!(d.value_by_first[1], 2.0 * h + 0.5);
     assert_eq!(d.action, 1);
 }
+
+/// Both first actions have plans clear of every margin; after action 1 the bird keeps five
+/// margins of room, after action 0 two, but more plans survive after action 0 (after action
+/// 1, a flap at step 2 or 3 crashes).
+struct Roomy;
+
+impl Simulator for Roomy {
+    type State = usize;
+    fn num_actions(&self) -> usize {
+        2
+    }
+    fn start(&self, _rng: &mut FastRng) -> usize {
+        0
+    }
+    fn step(&self, first: &mut usize, t: usize, a: usize, _rng: &mut FastRng) -> Contact {
+        if t == 1 {
+            *first = a;
+        }
+        match *first {
+            1 if (2..=3).contains(&t) && a == 1 => -1.0,
+            1 => 5.0,
+            _ => 2.0,
+        }
+    }
+}
+
+#[test]
+fn preferring_room_picks_the_first_action_whose_best_plan_keeps_more_room() {
+    let decide_with = |prefer_room| {
+        let opts = Options {
+            prefer_room,
+            ..Options::improved()
+        };
+        decide(&Roomy, &[1.0, 1.0], Budget::Samples(200), &opts, 7, &[])
+    };
+    let tied = decide_with(false);
+    assert!(tied.survivors_by_first[0] > tied.survivors_by_first[1]);
+    // Without it every clear plan of a length ties, and the survival rate decides.
+    assert_eq!(tied.value_by_first[0], tied.value_by_first[1]);
+    assert_eq!(tied.action, 0);
+    let roomy = decide_with(true);
+    // Room c margins beyond the margin adds ½ + 0.49 · (1 − 1/c) to the score 2h.
+    let h = roomy.best_by_first[1].len() as f64;
+    assert!((roomy.value_by_first[1] - (2.0 * h + 0.5 + 0.49 * 0.8)).abs() < 1e-9);
+    assert!((roomy.value_by_first[0] - (2.0 * h + 0.5 + 0.49 * 0.5)).abs() < 1e-9);
+    assert_eq!(roomy.action, 1);
+    // Room changes how plans rank, not how they fare.
+    assert_eq!(roomy.survivors_by_first[0], roomy.trials_by_first[0]);
+}

@@ -97,6 +97,10 @@ pub(crate) struct AgentArgs {
     /// leads somewhere no course survives and the other does not (true/false).
     #[arg(long)]
     pub viability: Option<bool>,
+    /// Override: clear plans are ranked by how much room beyond the clearance margin they
+    /// keep, instead of tying (true/false; only noisy fits have margins).
+    #[arg(long)]
+    pub prefer_room: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -154,6 +158,7 @@ impl AgentArgs {
         o.impulses = self.impulses.unwrap_or(o.impulses);
         o.unseen = self.unseen.unwrap_or(o.unseen);
         o.viability = self.viability.unwrap_or(o.viability);
+        o.prefer_room = self.prefer_room.unwrap_or(o.prefer_room);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!("--pilot must be a fraction in [0, 1], got {f}");
@@ -301,6 +306,7 @@ impl AgentArgs {
             prefix: None,
             horizon_pipes: None,
             viability: None,
+            prefer_room: None,
             round: None,
             parallel_samples: false,
         }
