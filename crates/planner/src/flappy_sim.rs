@@ -73,6 +73,11 @@ pub struct FlappySim {
     margins: Vec<f64>,
     /// 1 / margins (∞ for none), so a step multiplies instead of dividing.
     inv_margins: Vec<f64>,
+    /// The margins above before their cap, where [`Options::soft_cap`] ranks the steps
+    /// between the two (empty without it).
+    uncapped: Vec<f64>,
+    /// Clear steps report the px they spare ([`Options::prefer_room`]).
+    prefer_room: bool,
     gap_support: Vec<f64>,
     gap_span: f64,
     idle_mean: f64,
@@ -265,6 +270,16 @@ fn chi2_lower_quantile_01(k: f64) -> f64 {
 /// spread(i), at most a quarter of the room in a gap. The plan re-decides every frame and a
 /// flap is its correction, so what it cannot correct is the spread since its last flap.
 fn clearance_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
+    let room = (model.gap_size - model.bird_size.1).max(0.0);
+    uncapped_margins(model, z, n)
+        .into_iter()
+        .map(|m| m.min(room / 4.0))
+        .collect()
+}
+
+/// z · spread(i) for i = 0 … n−1, without the cap of [`clearance_margins`] (zeros while the
+/// noise is not measured).
+fn uncapped_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
     let measured = !model
         .defaults_in_use
         .iter()
@@ -273,10 +288,7 @@ fn clearance_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
         // Defaults have made-up spreads: no margin until the noise is measured.
         return vec![0.0; n];
     }
-    let room = (model.gap_size - model.bird_size.1).max(0.0);
-    height_spreads(model, n)
-        .map(|spread| (z * spread).min(room / 4.0))
-        .collect()
+    height_spreads(model, n).map(|spread| z * spread).collect()
 }
 
 impl FlappySim {
@@ -290,6 +302,11 @@ impl FlappySim {
         let margins = match opts.impulses {
             Impulses::Mean => clearance_margins(model, opts.clearance, n),
             Impulses::Sampled => vec![0.0; n],
+        };
+        let uncapped = if opts.soft_cap && opts.impulses == Impulses::Mean {
+            uncapped_margins(model, opts.clearance, n)
+        } else {
+            Vec::new()
         };
         let (bird_w, bird_h) = (obs.bird.w, obs.bird.h);
         let bird_x = obs.bird.x;
@@ -402,6 +419,8 @@ impl FlappySim {
             bands,
             inv_margins: margins.iter().map(|m| 1.0 / m).collect(),
             margined: margins.iter().any(|m| *m > 0.0),
+            uncapped,
+            prefer_room: opts.prefer_room,
             exact_impulses: !noisy && model.flap.kind != EffectKind::Path,
             margins,
             gap_support,
@@ -546,10 +565,25 @@ impl Simulator for FlappySim {
         // gap) cannot be corrected. Below, a flap corrects at once, so one frame's spread.
         // (A zero margin gives ∞, or NaN exactly at the edge, which `min` and `<` read as clear.)
         let inv = &self.inv_margins;
-        let above = (s.y - lo) * inv[s.since_flap.min(inv.len() - 1)];
-        let below = (hi - s.y) * inv[1.min(inv.len() - 1)];
-        // Clear steps say how clear too, for plans ranked by room (`Options::prefer_room`).
-        above.min(below)
+        let i = s.since_flap.min(inv.len() - 1);
+        let j = 1.min(inv.len() - 1);
+        let above = s.y - lo;
+        let room = (above * inv[i]).min((hi - s.y) * inv[j]);
+        if room < 1.0 {
+            return room;
+        }
+        let m = &self.margins;
+        // Clear of the capped margin but not of the uncapped one: 1 + the px beyond the cap
+        // (`Options::soft_cap`).
+        if self.uncapped.get(i).is_some_and(|full| above < *full) {
+            return 1.0 + (above - m[i]);
+        }
+        if self.prefer_room {
+            // 1 + the px to spare beyond the margins. Px, not margins: the margin below is
+            // one frame's spread, so in margins the roomiest course would hug the lower pipe.
+            return 1.0 + (above - m[i]).min((hi - s.y) - m[j]);
+        }
+        CLEAR
     }
 }
 

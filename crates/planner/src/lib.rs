@@ -50,7 +50,9 @@ use std::time::Instant;
 
 /// What an imagined step leads to, as the bird's clearance to the nearest obstacle in units
 /// of the clearance margin: `>= 1` clear, `[0, 1)` close (alive, but only if the noise is
-/// kind), negative a crash. [`CLEAR`] and [`CRASH`] serve worlds without margins.
+/// kind), negative a crash. A clear step may say how clear, as 1 + what it has to spare
+/// beyond the margins (the Flappy world: in px), which [`Options::prefer_room`] ranks plans
+/// by. [`CLEAR`] and [`CRASH`] serve worlds without margins.
 pub type Contact = f64;
 
 /// Nothing near.

@@ -154,13 +154,22 @@ pub struct Options {
     /// the high one early). false = the rule of thumb alone.
     #[serde(default)]
     pub viability: bool,
-    /// Clear plans are told apart by their room: a plan's value counts its closest approach
-    /// in margins however far beyond one it stays, so of two first actions whose best plans
-    /// both keep clear of every margin, the one that keeps more room wins (and is carried and
-    /// refined), rather than the one with more survivors. false = every clear plan of a
-    /// length ties. Only worlds with clearance margins (fitted noise) tell plans apart so.
+    /// Clear plans are told apart by their room: a plan's value also counts what its
+    /// closest step had to spare beyond the margins (a [`Contact`](crate::Contact) above
+    /// one), so of two first actions whose best plans both keep clear of every margin, the
+    /// one that keeps more room wins (and is carried and refined), rather than the one with
+    /// more survivors. false = every clear plan of a length ties. Only worlds with clearance
+    /// margins (fitted noise) tell plans apart so.
     #[serde(default)]
     pub prefer_room: bool,
+    /// The cap on the clearance margin above (a quarter of a gap's room) is soft: a step
+    /// beyond the capped margin but short of the uncapped z · spread is clear, yet valued by
+    /// the px it keeps beyond the cap, so where a long fall must cut into the margin (a low
+    /// gap behind a high one) the first action whose best plan keeps more room wins; where
+    /// clear plans keep the uncapped margin, they tie as before and the survivor count
+    /// decides. false = the cap is hard.
+    #[serde(default)]
+    pub soft_cap: bool,
 }
 
 /// Longest horizon [`Options::horizon_pipes`] stretches to, in frames.
@@ -190,6 +199,7 @@ impl Options {
             horizon_pipes: 0.0,
             viability: false,
             prefer_room: false,
+            soft_cap: false,
         }
     }
 
@@ -200,6 +210,7 @@ impl Options {
     /// frames, and plans handed to the world's pilot after a sampled prefix of up to 1 + 4
     /// actions. [`Options::viability`] stays off: it fixed the crashes it was built for, but
     /// a screen on noisy worlds lost games with it and it slows the rollouts (README).
+    /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,
@@ -239,6 +250,12 @@ impl Options {
             horizon_cap: cap,
             ..*self
         }
+    }
+
+    /// Whether clear plans are told apart by their room ([`Options::prefer_room`],
+    /// [`Options::soft_cap`]).
+    pub fn ranks_room(&self) -> bool {
+        self.prefer_room || self.soft_cap
     }
 
     /// The options of a mode.

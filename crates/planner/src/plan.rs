@@ -76,7 +76,7 @@ impl Outcome {
 
     /// The score with the closest approach as a fraction below one: of two plans with the
     /// same score, the one that kept more room. Approaches inside the margin fill [0, ½),
-    /// room beyond it (c margins) ½ + 0.49 · (1 − 1/c), so the fraction stays below one.
+    /// clear ones (a contact c ≥ 1) ½ + 0.49 · (1 − 1/c), so the fraction stays below one.
     #[inline]
     pub(crate) fn value(&self) -> f64 {
         let c = self.closest.max(0.0);

@@ -202,7 +202,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                 &plan,
                 carried,
                 &mut Vec::new(),
-                self.opts.prefer_room,
+                self.opts.ranks_room(),
             );
             self.tally.absorb(&outcome);
         }
@@ -298,7 +298,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                     &forced,
                     self.carried,
                     &mut Vec::new(),
-                    self.opts.prefer_room,
+                    self.opts.ranks_room(),
                 ));
             }
         } else {
@@ -307,7 +307,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                 &plan,
                 self.carried,
                 &mut Vec::new(),
-                self.opts.prefer_room,
+                self.opts.ranks_room(),
             ));
         }
     }
@@ -371,7 +371,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                 plan,
                 self.carried,
                 &mut actions,
-                self.opts.prefer_room,
+                self.opts.ranks_room(),
             );
             actions
         };

@@ -893,9 +893,9 @@ fn a_decision_shows_what_each_first_action_was_weighed_by() {
     assert_eq!(d.action, 1);
 }
 
-/// Both first actions have plans clear of every margin; after action 1 the bird keeps five
-/// margins of room, after action 0 two, but more plans survive after action 0 (after action
-/// 1, a flap at step 2 or 3 crashes).
+/// Both first actions have plans clear of every margin; after action 1 every step is clear
+/// with a contact of 5, after action 0 of 2, but more plans survive after action 0 (after
+/// action 1, a flap at step 2 or 3 crashes).
 struct Roomy;
 
 impl Simulator for Roomy {
@@ -933,11 +933,144 @@ fn preferring_room_picks_the_first_action_whose_best_plan_keeps_more_room() {
     assert_eq!(tied.value_by_first[0], tied.value_by_first[1]);
     assert_eq!(tied.action, 0);
     let roomy = decide_with(true);
-    // Room c margins beyond the margin adds ½ + 0.49 · (1 − 1/c) to the score 2h.
+    // A clear contact c adds ½ + 0.49 · (1 − 1/c) to the score 2h.
     let h = roomy.best_by_first[1].len() as f64;
     assert!((roomy.value_by_first[1] - (2.0 * h + 0.5 + 0.49 * 0.8)).abs() < 1e-9);
     assert!((roomy.value_by_first[0] - (2.0 * h + 0.5 + 0.49 * 0.5)).abs() < 1e-9);
     assert_eq!(roomy.action, 1);
     // Room changes how plans rank, not how they fare.
     assert_eq!(roomy.survivors_by_first[0], roomy.trials_by_first[0]);
+}
+
+/// An observer that fitted a noisy flap (σ = 0.3) from hovering play, and its last frame.
+fn noisy_observer() -> (physics::Observer, flappy::Observation) {
+    let rules = Rules {
+        flap_noise_std: 0.3,
+        ..Preset::Dqn.rules()
+    };
+    let mut env = flappy::Env::new(rules, Limits::default());
+    let (mut obs, _) = env.reset(3);
+    let mut observer = physics::Observer::new();
+    observer.new_game(&obs);
+    for _ in 0..150 {
+        let a = flappy::agents::hover(&obs);
+        obs = env.step(a).obs;
+        observer.observe(a.index(), &obs);
+    }
+    (observer, obs)
+}
+
+/// `obs` with the bird resting at `y` (two frames there) and only `pipes` on screen.
+fn resting_at(
+    observer: &mut physics::Observer,
+    obs: &flappy::Observation,
+    y: f64,
+    pipes: &[flappy::PipeView],
+) -> flappy::Observation {
+    let at = flappy::Observation::new(
+        flappy::BirdBox { y, ..obs.bird },
+        pipes,
+        obs.ground_y,
+        obs.screen_width,
+        obs.screen_height,
+    );
+    observer.new_game(&at);
+    observer.observe(0, &at);
+    assert_eq!(observer.velocity(), 0.0);
+    at
+}
+
+/// The contacts of `steps` idle frames from `obs` under `opts`.
+fn idle_contacts(
+    observer: &physics::Observer,
+    obs: &flappy::Observation,
+    opts: &Options,
+    steps: usize,
+) -> Vec<Contact> {
+    let sim = planner::flappy_sim::FlappySim::new(observer, obs, opts);
+    assert!(sim.margin(1) > 0.0, "a noisy fit has margins");
+    let mut rng = sample_rng(1, 1);
+    let mut state = sim.start(&mut rng);
+    (1..=steps)
+        .map(|t| sim.step(&mut state, t, 0, &mut rng))
+        .collect()
+}
+
+#[test]
+fn a_clear_step_reports_the_px_it_spares_beyond_the_margin() {
+    let (mut observer, obs) = noisy_observer();
+    // The bird at rest 80 px above the ground, no pipe in sight: the ground is the nearest
+    // obstacle, below, where the margin is one frame's spread.
+    let y0 = obs.ground_y - obs.bird.h - 80.0;
+    let at = resting_at(&mut observer, &obs, y0, &[]);
+    let roomy = Options {
+        prefer_room: true,
+        ..Options::improved()
+    };
+    let contacts = idle_contacts(&observer, &at, &roomy, 6);
+    assert!(contacts[0] > 1.0 && contacts[0] < 80.0, "{contacts:?}");
+    let model = observer.model();
+    let (mut v, mut since) = (0.0, observer.frames_since_flap());
+    for t in 1..6 {
+        v = model.next_velocity(v, since, 0);
+        since = since.map(|s| s + 1);
+        // Each idle frame the bird falls by its (mean) velocity: that much less to spare.
+        let fell = model.next_velocity(v, since, 0);
+        assert!(fell > 0.0);
+        let spared = contacts[t - 1] - contacts[t];
+        assert!(
+            (spared - fell).abs() < 1e-9,
+            "step {t}: {contacts:?}, fell {fell}"
+        );
+    }
+    // Without the option a clear step is just clear.
+    let plain = idle_contacts(&observer, &at, &Options::improved(), 6);
+    assert!(plain.iter().all(|c| *c == planner::CLEAR), "{plain:?}");
+}
+
+#[test]
+fn a_soft_cap_ranks_the_steps_between_the_capped_and_the_uncapped_margin() {
+    let (mut observer, obs) = noisy_observer();
+    let with = |soft_cap, prefer_room| Options {
+        soft_cap,
+        prefer_room,
+        ..Options::improved()
+    };
+    // Where a resting bird will be after each of 20 idle frames, from the room it keeps
+    // above the ground with nothing else in sight.
+    // (A probe: the rest itself is a frame the fit learns from, so the test's observer sees
+    // it once, as the probe does.)
+    let y0 = 100.0;
+    let mut probe = observer.clone();
+    let open = resting_at(&mut probe, &obs, y0, &[]);
+    let sim = planner::flappy_sim::FlappySim::new(&probe, &open, &with(false, true));
+    let ground_hi = obs.ground_y - 1.0 - obs.bird.h - 1e-6;
+    let contacts = idle_contacts(&probe, &open, &with(false, true), 20);
+    let y20 = ground_hi - sim.margin(1) - (contacts[19] - 1.0);
+    // After 20 frames of falling the uncapped margin above is past the cap (a quarter of
+    // the 76 px of room). A pipe reaching the bird on frame 20 with its upper edge 22 px
+    // above it: beyond the cap's 19 px, short of the uncapped margin.
+    let speed = observer.model().pipe_speed.mean;
+    let pipe = flappy::PipeView {
+        x: obs.bird.x + obs.bird.w - 1.0 + 20.0 * speed,
+        width: 52.0,
+        gap_top: y20 - 22.0,
+        gap_bottom: y20 + 78.0,
+    };
+    let at = resting_at(&mut observer, &obs, y0, &[pipe]);
+    let sim = planner::flappy_sim::FlappySim::new(&observer, &at, &with(true, false));
+    assert!((sim.margin(20) - 19.0).abs() < 1e-9, "{}", sim.margin(20));
+    let soft = idle_contacts(&observer, &at, &with(true, false), 20);
+    // Until the pipe arrives nothing is above, and every step is just clear.
+    assert!(soft[..19].iter().all(|c| *c == planner::CLEAR), "{soft:?}");
+    // Then 1 + the px beyond the cap.
+    assert!((soft[19] - 4.0).abs() < 1e-6, "{soft:?}");
+    // Near the upper edge that is all the room beyond the margins there is.
+    assert_eq!(
+        soft[19],
+        idle_contacts(&observer, &at, &with(false, true), 20)[19]
+    );
+    // A hard cap calls the step clear, no more.
+    let hard = idle_contacts(&observer, &at, &with(false, false), 20);
+    assert!(hard.iter().all(|c| *c == planner::CLEAR), "{hard:?}");
 }

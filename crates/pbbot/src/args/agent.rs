@@ -101,6 +101,10 @@ pub(crate) struct AgentArgs {
     /// keep, instead of tying (true/false; only noisy fits have margins).
     #[arg(long)]
     pub prefer_room: Option<bool>,
+    /// Override: the cap on the clearance margin above is soft: steps between the capped and
+    /// the uncapped margin are clear but ranked by the px beyond the cap (true/false).
+    #[arg(long)]
+    pub soft_cap: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -159,6 +163,7 @@ impl AgentArgs {
         o.unseen = self.unseen.unwrap_or(o.unseen);
         o.viability = self.viability.unwrap_or(o.viability);
         o.prefer_room = self.prefer_room.unwrap_or(o.prefer_room);
+        o.soft_cap = self.soft_cap.unwrap_or(o.soft_cap);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!("--pilot must be a fraction in [0, 1], got {f}");
@@ -307,6 +312,7 @@ impl AgentArgs {
             horizon_pipes: None,
             viability: None,
             prefer_room: None,
+            soft_cap: None,
             round: None,
             parallel_samples: false,
         }
