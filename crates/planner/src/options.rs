@@ -211,6 +211,8 @@ impl Options {
     /// actions. [`Options::viability`] stays off: it fixed the crashes it was built for, but
     /// a screen on noisy worlds lost games with it and it slows the rollouts (README).
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
+    /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
+    /// default lost 3 (README).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,
