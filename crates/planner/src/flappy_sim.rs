@@ -100,8 +100,13 @@ pub struct FlappySim {
     /// next pipe the bird will be in, less one flap's rise at the top, so a flap at the aim
     /// clears the upper pipe ([`Options::pilot`]); None without a pilot.
     aims: Option<Vec<(f64, f64)>>,
-    /// Where some course survives, to overrule the pilot ([`Options::viability`]).
+    /// Where some course survives, to overrule the pilot ([`Options::viability`]) or to tell
+    /// where a flap corrects ([`Options::checked_correction`]).
     viable: Option<Viability>,
+    /// The pilot defers to `viable` ([`Options::viability`]).
+    steers: bool,
+    /// The margin below grows where a flap would not correct ([`Options::checked_correction`]).
+    checked_correction: bool,
 }
 
 /// Lowest and highest aim of the pilot, as fractions of its range: a spread of aims gives the
@@ -366,6 +371,7 @@ impl FlappySim {
             }
         }
         let noisy = opts.impulses == Impulses::Sampled;
+        let margined = margins.iter().any(|m| *m > 0.0);
         let max_fall = model
             .max_fall
             .unwrap_or(model.fastest_fall.max(velocity).max(model.idle.gamma.mean));
@@ -387,8 +393,9 @@ impl FlappySim {
         }
         // The pass steps the mean velocities, not a path's moves nor noisy draws: there the
         // rule plays alone.
+        let wants_pass = opts.viability || (opts.checked_correction && margined);
         let viable =
-            (aims.is_some() && opts.viability && !noisy && model.flap.kind != EffectKind::Path)
+            (aims.is_some() && wants_pass && !noisy && model.flap.kind != EffectKind::Path)
                 .then(|| {
                     // Imagined pipes as the span of the gaps seen.
                     let land: Vec<(f64, f64)> = bands
@@ -418,7 +425,7 @@ impl FlappySim {
             v0: velocity,
             bands,
             inv_margins: margins.iter().map(|m| 1.0 / m).collect(),
-            margined: margins.iter().any(|m| *m > 0.0),
+            margined,
             uncapped,
             prefer_room: opts.prefer_room,
             exact_impulses: !noisy && model.flap.kind != EffectKind::Path,
@@ -440,6 +447,8 @@ impl FlappySim {
                 .map_or(usize::MAX, |s| s.saturating_add(1)),
             ceiling_clamp: model.ceiling == physics::Ceiling::Clamp,
             aims,
+            steers: opts.viability && viable.is_some(),
+            checked_correction: opts.checked_correction && viable.is_some(),
             viable,
         }
     }
@@ -500,13 +509,16 @@ impl Simulator for FlappySim {
         let target = (lo + s.aim * (hi - lo)).max(lo + fall).min(hi);
         let rule = usize::from(s.y + fall > target);
         Some(match &self.viable {
-            Some(viable) => viable.steer(rule, t, s.v, s.y + fall, s.y + self.flap_mean),
-            None => rule,
+            Some(viable) if self.steers => {
+                viable.steer(rule, t, s.v, s.y + fall, s.y + self.flap_mean)
+            }
+            _ => rule,
         })
     }
 
     #[inline(always)]
     fn step(&self, s: &mut BirdState, t: usize, action: usize, rng: &mut FastRng) -> Contact {
+        let y_before = s.y;
         if self.exact_impulses {
             // Both outcomes, then a select: the action is a coin flip a branch would mispredict
             // half the time. (Same numbers as the general case below with σ = 0.)
@@ -566,8 +578,18 @@ impl Simulator for FlappySim {
         // (A zero margin gives ∞, or NaN exactly at the edge, which `min` and `<` read as clear.)
         let inv = &self.inv_margins;
         let i = s.since_flap.min(inv.len() - 1);
-        let j = 1.min(inv.len() - 1);
+        let mut j = 1.min(inv.len() - 1);
         let above = s.y - lo;
+        // Closer to the edge below than the spread since the last flap: one frame's spread
+        // suffices only if flapping here instead would have left a course that survives.
+        if self.checked_correction
+            && action == 0
+            && (hi - s.y) * inv[i] < 1.0
+            && let Some(viable) = &self.viable
+            && viable.flap_survives(t, y_before) == Some(false)
+        {
+            j = i;
+        }
         let room = (above * inv[i]).min((hi - s.y) * inv[j]);
         if room < 1.0 {
             return room;

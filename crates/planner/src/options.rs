@@ -170,6 +170,14 @@ pub struct Options {
     /// decides. false = the cap is hard.
     #[serde(default)]
     pub soft_cap: bool,
+    /// The margin below counts on a correcting flap only where one would help: where a flap
+    /// at that step leads where no course survives (the backward pass of
+    /// [`Options::viability`], at mean impulses), as at a drop, where flapping early to save
+    /// the high gap's bottom carries the bird over the low gap's top, the margin below grows
+    /// since the last flap like the one above. false = one frame's spread below everywhere.
+    /// Only worlds with a set flap and clearance margins (fitted noise) are changed.
+    #[serde(default)]
+    pub checked_correction: bool,
 }
 
 /// Longest horizon [`Options::horizon_pipes`] stretches to, in frames.
@@ -200,6 +208,7 @@ impl Options {
             viability: false,
             prefer_room: false,
             soft_cap: false,
+            checked_correction: false,
         }
     }
 

@@ -231,6 +231,15 @@ impl Viability {
         Some(cell.contains(y + next))
     }
 
+    /// Whether a flap in step `t` from `y` (the bird's top edge before the step) lands where
+    /// some course survives; None past the pass's horizon.
+    #[inline(always)]
+    pub(crate) fn flap_survives(&self, t: usize, y: f64) -> Option<bool> {
+        // Velocity 0 is the flap's own.
+        let cell = self.rows.get(t * self.nodes)?;
+        Some(cell.contains(y + self.d.flap))
+    }
+
     /// `rule`'s action, unless the pass says it leads where no course survives and the other
     /// one leads where some course does: before step `t`, with velocity `v`, idling lands the
     /// bird at `y_idle` and flapping at `y_flap`.

@@ -1074,3 +1074,67 @@ fn a_soft_cap_ranks_the_steps_between_the_capped_and_the_uncapped_margin() {
     let hard = idle_contacts(&observer, &at, &with(false, false), 20);
     assert!(hard.iter().all(|c| *c == planner::CLEAR), "{hard:?}");
 }
+
+#[test]
+fn a_checked_correction_widens_the_margin_below_where_a_flap_would_not_save_the_bird() {
+    let (mut observer, obs) = noisy_observer();
+    let checked = Options {
+        checked_correction: true,
+        ..Options::improved()
+    };
+    // Where a resting bird is after each of 5 idle frames (a probe: the rest is a frame the
+    // fit learns from, so the test's observer sees it once, as the probe does).
+    let y0 = 150.0;
+    let mut probe = observer.clone();
+    resting_at(&mut probe, &obs, y0, &[]);
+    let model = probe.model();
+    let (mut y, mut v, mut since) = (y0, 0.0, probe.frames_since_flap());
+    for _ in 0..5 {
+        v = model.next_velocity(v, since, 0);
+        since = since.map(|s| s + 1);
+        y += v;
+    }
+    // A pipe around the bird now whose lower edge passes 5 px under it on frame 5: more than
+    // one frame's spread, less than five frames'.
+    let (bird, speed) = (obs.bird, observer.model().pipe_speed.mean);
+    let high = flappy::PipeView {
+        x: bird.x - 10.0,
+        width: 52.0,
+        gap_top: y + bird.h + 5.0 - 100.0,
+        gap_bottom: y + bird.h + 5.0,
+    };
+    // Then, just after it, a low gap whose top is under the bird: after a flap on frame 5
+    // the bird is still rising when it arrives, so that flap saves nothing.
+    let low = flappy::PipeView {
+        x: bird.x + bird.w + 11.0 * speed,
+        width: 52.0,
+        gap_top: y + 5.0,
+        gap_bottom: y + 105.0,
+    };
+    let at = resting_at(&mut observer, &obs, y0, &[high]);
+    let sim = planner::flappy_sim::FlappySim::new(&observer, &at, &checked);
+    assert!(
+        sim.margin(1) < 5.0 && 5.0 < sim.margin(5),
+        "{} {}",
+        sim.margin(1),
+        sim.margin(5)
+    );
+    // With the high pipe alone a flap on frame 5 leaves a way on: the margin below stays
+    // one frame's spread, and frame 5 is clear either way.
+    let alone = idle_contacts(&observer, &at, &checked, 5);
+    assert_eq!(
+        alone,
+        idle_contacts(&observer, &at, &Options::improved(), 5)
+    );
+    assert_eq!(alone[4], planner::CLEAR, "{alone:?}");
+    // With the low gap behind it, that flap is no correction: frame 5 is inside the margin.
+    let at = resting_at(&mut observer, &obs, y0, &[high, low]);
+    let plain = idle_contacts(&observer, &at, &Options::improved(), 5);
+    assert_eq!(plain[4], planner::CLEAR, "{plain:?}");
+    let guarded = idle_contacts(&observer, &at, &checked, 5);
+    let spread5 = planner::flappy_sim::FlappySim::new(&observer, &at, &checked).margin(5);
+    assert!(
+        (guarded[4] - 5.0 / spread5).abs() < 1e-6,
+        "{guarded:?}, margin {spread5}"
+    );
+}

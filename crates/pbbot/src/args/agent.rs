@@ -105,6 +105,10 @@ pub(crate) struct AgentArgs {
     /// the uncapped margin are clear but ranked by the px beyond the cap (true/false).
     #[arg(long)]
     pub soft_cap: Option<bool>,
+    /// Override: the margin below grows since the last flap wherever a flap there would
+    /// lead where no course survives, instead of one frame's spread (true/false).
+    #[arg(long)]
+    pub checked_correction: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -164,6 +168,7 @@ impl AgentArgs {
         o.viability = self.viability.unwrap_or(o.viability);
         o.prefer_room = self.prefer_room.unwrap_or(o.prefer_room);
         o.soft_cap = self.soft_cap.unwrap_or(o.soft_cap);
+        o.checked_correction = self.checked_correction.unwrap_or(o.checked_correction);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!("--pilot must be a fraction in [0, 1], got {f}");
@@ -313,6 +318,7 @@ impl AgentArgs {
             viability: None,
             prefer_room: None,
             soft_cap: None,
+            checked_correction: None,
             round: None,
             parallel_samples: false,
         }
