@@ -221,7 +221,8 @@ impl Options {
     /// a screen on noisy worlds lost games with it and it slows the rollouts (README).
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
     /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
-    /// default lost 3 (README).
+    /// default lost 3 (README). [`Options::checked_correction`] stays off: on noisy gravity
+    /// it lost 3 of 20, as the default (README).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,
