@@ -3,7 +3,7 @@
 
 use crate::flappy_sim::FlappySim;
 use crate::record::{Recorder, Trajectory};
-use crate::{Budget, Decision, Options, decide};
+use crate::{Budget, Decision, DecisionRule, Impulses, Options, decide_checked};
 use flappy::agents::{Agent, AgentStats};
 use flappy::render::FrameStack;
 use flappy::{Action, Observation, splitmix64};
@@ -181,11 +181,18 @@ impl Agent for PbAgent {
             .options
             .in_world(model.pipe_spacing.mean, model.pipe_speed.mean);
         let sim = FlappySim::new(&self.observer, obs, &options);
+        let noisy = (options.noise_draws > 0
+            && options.decision == DecisionRule::Longest
+            && options.impulses == Impulses::Mean)
+            .then(|| sim.noisy_twin(&self.observer))
+            .flatten();
         let seed = splitmix64(self.seed ^ splitmix64(self.frame));
         let decision = if self.record_plans > 0 {
             let recorder = Recorder::new(&sim, self.record_plans, |s| s.y);
-            let d = decide(
+            let noisy = noisy.as_ref().map(|n| Recorder::new(n, 0, |s| s.y));
+            let d = decide_checked(
                 &recorder,
+                noisy.as_ref(),
                 &alpha,
                 self.budget,
                 &options,
@@ -195,7 +202,15 @@ impl Agent for PbAgent {
             self.plans = recorder.into_trajectories();
             d
         } else {
-            decide(&sim, &alpha, self.budget, &options, seed, &self.carried)
+            decide_checked(
+                &sim,
+                noisy.as_ref(),
+                &alpha,
+                self.budget,
+                &options,
+                seed,
+                &self.carried,
+            )
         };
         self.stats.decisions += 1;
         self.stats.decision_ns += decision.elapsed_ns;

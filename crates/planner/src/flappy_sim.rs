@@ -453,6 +453,41 @@ impl FlappySim {
         }
     }
 
+    /// This world with its fitted noise drawn per step, each sd at its 99% bound (as the
+    /// margins take it), and no margins: what [`Options::noise_draws`] flies the best plans
+    /// in. None where the fit has measured no noise, so the check could not tell plans apart.
+    pub fn noisy_twin(&self, observer: &Observer) -> Option<FlappySim> {
+        let model = observer.model();
+        let measured = !model
+            .defaults_in_use
+            .iter()
+            .any(|d| *d == "gravity" || *d == "flap");
+        let (idle_std, flap_std) = (
+            cautious_std(&model.idle.gamma),
+            cautious_std(&model.flap.gamma),
+        );
+        // Rounding leaves a deterministic fit's sd at ~1e-15, not 0.
+        if !measured || (idle_std < 1e-9 && flap_std < 1e-9) {
+            return None;
+        }
+        let n = self.margins.len();
+        Some(FlappySim {
+            margins: vec![0.0; n],
+            inv_margins: vec![f64::INFINITY; n],
+            margined: false,
+            uncapped: Vec::new(),
+            prefer_room: false,
+            exact_impulses: false,
+            idle_std,
+            flap_std,
+            // The pilot alone reacts to the noise: the backward pass assumes mean impulses.
+            viable: None,
+            steers: false,
+            checked_correction: false,
+            ..self.clone()
+        })
+    }
+
     /// Longest horizon this world was prepared for.
     pub fn horizon_cap(&self) -> usize {
         self.bands.len() - 1
@@ -671,6 +706,59 @@ mod tests {
             }
         }
         bands
+    }
+
+    #[test]
+    fn the_noisy_twin_draws_the_fitted_noise_and_a_noiseless_fit_has_none() {
+        let opts = Options::improved();
+        let (exact, obs) = mid_game_view();
+        assert!(
+            FlappySim::new(&exact, &obs, &opts)
+                .noisy_twin(&exact)
+                .is_none(),
+            "a deterministic fit has no noise to fly in"
+        );
+        let rules = flappy::Rules {
+            flap_noise_std: 0.3,
+            ..flappy::Preset::Dqn.rules()
+        };
+        let mut env = flappy::Env::new(rules, flappy::Limits::default());
+        let (mut obs, _) = env.reset(3);
+        let mut observer = Observer::new();
+        observer.new_game(&obs);
+        for _ in 0..150 {
+            let a = flappy::agents::hover(&obs);
+            obs = env.step(a).obs;
+            observer.observe(a.index(), &obs);
+        }
+        let sim = FlappySim::new(&observer, &obs, &opts);
+        assert!(sim.margin(1) > 0.0);
+        let twin = sim.noisy_twin(&observer).expect("a noisy fit");
+        let flap = &observer.model().flap.gamma;
+        assert!(
+            twin.flap_std >= flap.std && flap.std > 0.1,
+            "{}",
+            twin.flap_std
+        );
+        assert!(
+            twin.idle_std < 1e-9,
+            "gravity had no noise: {}",
+            twin.idle_std
+        );
+        assert!(!twin.margined && twin.margins.iter().all(|m| *m == 0.0));
+        // One flap, flown with the same plan stream and two noise streams: the mean world
+        // gives the fitted mean, the twin its draws.
+        let flown = |world: &FlappySim, noise: u64| {
+            let mut plan = FastRng::new(1);
+            let mut state = world.start(&mut plan);
+            let mut noise = FastRng::new(noise);
+            world.step(&mut state, 1, 1, &mut noise);
+            state.v
+        };
+        assert_eq!(flown(&sim, 2), flap.mean);
+        let (a, b) = (flown(&twin, 2), flown(&twin, 3));
+        assert!(a != b && a != flap.mean, "{a} {b}");
+        assert_eq!(a, flown(&twin, 2), "seeded");
     }
 
     #[test]

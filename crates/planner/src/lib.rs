@@ -38,8 +38,8 @@ mod tally;
 mod viable;
 
 pub use options::{
-    AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, MAX_WORLD_HORIZON, Mode, Options,
-    UnseenPipes,
+    AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, MAX_WORLD_HORIZON, Mode,
+    NOISE_CHECKED_PLANS, Options, UnseenPipes,
 };
 pub use tally::argmax;
 
@@ -123,6 +123,10 @@ pub struct Decision {
     /// the chosen action was weighed against, for reading a trace.
     #[serde(default)]
     pub best_by_first: Vec<Vec<u8>>,
+    /// Per first action, the most of [`Options::noise_draws`] noisy flights one of its best
+    /// plans survived (empty where the check did not run).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub noisy_by_first: Vec<u64>,
     /// True if no plan survived (the fallback chose, except under the quantile rule).
     pub fell_back: bool,
     /// Simulated plan-steps (for throughput figures).
@@ -143,6 +147,22 @@ pub fn decide<S: Simulator>(
     seed: u64,
     carried: &[Vec<u8>],
 ) -> Decision {
+    decide_checked(sim, None, alpha_prior, budget, opts, seed, carried)
+}
+
+/// [`decide`], and where [`Options::noise_draws`] asks for it and `noisy` is given (the same
+/// world with its noise drawn per step and no margins), each first action's best plans flown
+/// again in it to break ties between first actions. The check runs after the budget is spent, so a wall-clock decision
+/// takes that much longer (its plan-steps count in [`Decision::plan_steps`]).
+pub fn decide_checked<S: Simulator>(
+    sim: &S,
+    noisy: Option<&S>,
+    alpha_prior: &[f64],
+    budget: Budget,
+    opts: &Options,
+    seed: u64,
+    carried: &[Vec<u8>],
+) -> Decision {
     let start = Instant::now();
     let mut search = Search::new(sim, alpha_prior, opts, seed, carried); // h ← c; α ← prior
     if opts.carry > 0 {
@@ -152,6 +172,9 @@ pub fn decide<S: Simulator>(
     while let Some(n) = clock.next_round() {
         // θ ~ Dir(α); plans ~ Cat(θ); simulate; survivors update α and h.
         search.round(n);
+    }
+    if let Some(noisy) = noisy.filter(|_| opts.noise_draws > 0) {
+        search.check_noise(noisy);
     }
     search.into_decision(start)
 }

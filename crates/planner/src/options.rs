@@ -178,7 +178,23 @@ pub struct Options {
     /// Only worlds with a set flap and clearance margins (fitted noise) are changed.
     #[serde(default)]
     pub checked_correction: bool,
+    /// Each first action's best plans ([`NOISE_CHECKED_PLANS`] of them) are flown again this
+    /// many times in the fitted world with its noise drawn per step (at each sd's 99% bound,
+    /// no margins), the pilot reacting to where the noise takes the bird; where the best
+    /// plans of two first actions tie on value (both clear of every margin, say), the one
+    /// whose plans survive more draws wins, before the survival rate. The same draws for
+    /// every plan, so plans are compared on equal luck. A clear plan says the mean bird keeps
+    /// room; this asks whether the room is where the noise needs it, as at a drop, where the
+    /// course must fall far with no flap to correct it. (As the first criterion, ahead of the
+    /// value, it lost far more games: the pilot alone under noise is a poorer judge than the
+    /// value; README.) Only with [`DecisionRule::Longest`] and [`Impulses::Mean`], in a world
+    /// with fitted noise; 0 = off.
+    #[serde(default)]
+    pub noise_draws: usize,
 }
+
+/// Best plans per first action that [`Options::noise_draws`] flies again.
+pub const NOISE_CHECKED_PLANS: usize = 4;
 
 /// Longest horizon [`Options::horizon_pipes`] stretches to, in frames.
 pub const MAX_WORLD_HORIZON: usize = 1000;
@@ -209,6 +225,7 @@ impl Options {
             prefer_room: false,
             soft_cap: false,
             checked_correction: false,
+            noise_draws: 0,
         }
     }
 
@@ -222,7 +239,8 @@ impl Options {
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
     /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
     /// default lost 3 (README). [`Options::checked_correction`] stays off: on noisy gravity
-    /// it lost 3 of 20, as the default (README).
+    /// it lost 3 of 20, as the default (README). [`Options::noise_draws`] stays off: on noisy
+    /// gravity it lost 2 of 20, within the noise of the default's 3 (README).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,

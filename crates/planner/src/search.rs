@@ -5,7 +5,7 @@ use crate::sampling::{
     Dirichlet, FastRng, MAX_ACTIONS, categorical, cumulative, sample_rng, uniform,
 };
 use crate::tally::Tally;
-use crate::{AlphaUpdate, Budget, Decision, Options, Simulator};
+use crate::{AlphaUpdate, Budget, Decision, NOISE_CHECKED_PLANS, Options, Simulator};
 use rand::Rng;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -20,6 +20,20 @@ pub(crate) fn rollout<S: Simulator, const RECORD: bool>(
     carried: &[Vec<u8>],
     record: &mut Vec<u8>,
     roomy: bool,
+) -> Outcome {
+    rollout_in::<S, RECORD, false>(sim, plan, carried, record, roomy, plan.rng)
+}
+
+/// [`rollout`], with the impulses drawn from `noise` instead of the plan's own stream when
+/// `SEPARATE`: the plan takes the same actions wherever its world does not react, whatever
+/// the noise draws, and the draws are the same for every plan flown with the same `noise`.
+fn rollout_in<S: Simulator, const RECORD: bool, const SEPARATE: bool>(
+    sim: &S,
+    plan: &Plan,
+    carried: &[Vec<u8>],
+    record: &mut Vec<u8>,
+    roomy: bool,
+    mut noise: FastRng,
 ) -> Outcome {
     let mut rng = plan.rng;
     let k = sim.num_actions();
@@ -55,7 +69,11 @@ pub(crate) fn rollout<S: Simulator, const RECORD: bool>(
             record.push(a as u8);
         }
         counts[a] += 1;
-        let room = sim.step(&mut state, t, a, &mut rng);
+        let room = if SEPARATE {
+            sim.step(&mut state, t, a, &mut noise)
+        } else {
+            sim.step(&mut state, t, a, &mut rng)
+        };
         if room < 1.0 {
             clear = clear.min(t - 1);
             if room < 0.0 {
@@ -81,6 +99,10 @@ pub(crate) fn rollout<S: Simulator, const RECORD: bool>(
         counts,
     }
 }
+
+/// Mixed into a decision's seed for the noise of [`Search::check_noise`], so its draws are
+/// not any sample's stream.
+const NOISE_STREAMS: u64 = 0x6E6F_6973_7920_6472;
 
 /// Ends the loop when the budget is spent.
 pub(crate) struct Clock {
@@ -161,6 +183,11 @@ impl<'a, S: Simulator> Search<'a, S> {
             "α must be positive and finite"
         );
         let cap = opts.horizon_cap.max(1);
+        let checked = if opts.noise_draws > 0 {
+            NOISE_CHECKED_PLANS
+        } else {
+            1
+        };
         Search {
             sim,
             opts,
@@ -172,7 +199,7 @@ impl<'a, S: Simulator> Search<'a, S> {
             dirichlet: Dirichlet::new(alpha_prior),
             h: opts.initial_horizon.clamp(1, cap),
             drawn: 0,
-            tally: Tally::new(k, cap, opts.carry.max(1)),
+            tally: Tally::new(k, cap, opts.carry.max(1).max(checked)),
             buffer: Vec::new(),
             carried,
         }
@@ -344,6 +371,38 @@ impl<'a, S: Simulator> Search<'a, S> {
         parent.with_flip(step).map(|p| Plan { first, ..p })
     }
 
+    /// [`Options::noise_draws`]: flies each first action's best plans again in `noisy`, the
+    /// same world with its noise drawn per step, and tallies per first action the most draws
+    /// one of its plans survived. Draw j has the same noise for every plan, so the plans are
+    /// compared on equal luck; each plan keeps its own aim, prefix and changed steps, and the
+    /// pilot flies the rest from wherever the noise took the bird.
+    pub(crate) fn check_noise(&mut self, noisy: &S) {
+        let draws = self.opts.noise_draws as u64;
+        let mut survived_by_first = [0u64; MAX_ACTIONS];
+        let mut steps = 0u64;
+        for (a, survived) in survived_by_first.iter_mut().enumerate().take(self.k) {
+            for (_, plan) in self.tally.best[a].iter().take(NOISE_CHECKED_PLANS) {
+                let mut survived_draws = 0;
+                for j in 0..draws {
+                    let noise = sample_rng(self.seed ^ NOISE_STREAMS, j);
+                    let outcome = rollout_in::<S, false, true>(
+                        noisy,
+                        plan,
+                        self.carried,
+                        &mut Vec::new(),
+                        false,
+                        noise,
+                    );
+                    steps += outcome.steps as u64 + u64::from(!outcome.survived);
+                    survived_draws += u64::from(outcome.survived);
+                }
+                *survived = (*survived).max(survived_draws);
+            }
+        }
+        self.tally.plan_steps += steps;
+        self.tally.noisy_survivors = Some(survived_by_first);
+    }
+
     fn add_to_alpha(&mut self, counts: &[u32; MAX_ACTIONS]) {
         let total: u32 = counts[..self.k].iter().sum();
         let mut changed = false;
@@ -403,6 +462,9 @@ impl<'a, S: Simulator> Search<'a, S> {
             survivors_by_first: t.survivors[..self.k].to_vec(),
             trials_by_first: t.trials[..self.k].to_vec(),
             value_by_first: t.longest[..self.k].to_vec(),
+            noisy_by_first: t
+                .noisy_survivors
+                .map_or_else(Vec::new, |n| n[..self.k].to_vec()),
             best_by_first,
             fell_back,
             plan_steps: t.plan_steps,

@@ -27,6 +27,9 @@ pub(crate) struct Tally {
     /// The best plans over all first actions, with their first action fixed and the step
     /// before they first crashed or came close: the parents of refined plans.
     pub(crate) elite: Vec<(f64, (Plan, usize))>,
+    /// Per first action, the most noise draws one of its best plans survived
+    /// ([`Options::noise_draws`]; None: not checked).
+    pub(crate) noisy_survivors: Option<[u64; MAX_ACTIONS]>,
 }
 
 impl Tally {
@@ -45,6 +48,7 @@ impl Tally {
             best: vec![Vec::with_capacity(keep + 1); k],
             keep,
             elite: Vec::with_capacity(ELITE + 1),
+            noisy_survivors: None,
         }
     }
 
@@ -85,25 +89,30 @@ impl Tally {
     /// The chosen action, and whether no plan survived.
     pub(crate) fn choose(&self, opts: &Options, h: usize) -> (usize, bool) {
         let fell_back = self.survivors_total == 0;
-        let by = |value: &dyn Fn(usize) -> (f64, f64)| argmax_by(self.k, value);
+        let by = |value: &dyn Fn(usize) -> [f64; 3]| argmax_by(self.k, value);
         let action = match (opts.decision, fell_back) {
             (DecisionRule::Quantile, _) => {
                 let reach = self.quantile_score(opts.quantile.max(1), h);
                 by(&|a| {
                     let reached: u64 = self.lived_by(a)[reach..].iter().sum();
-                    (
+                    [
                         reached as f64 / self.trials[a].max(1) as f64,
                         self.mean_score(a),
-                    )
+                        0.0,
+                    ]
                 })
             }
             (_, true) => match opts.fallback {
                 Fallback::Idle => 0,
-                Fallback::Longest => by(&|a| (self.longest[a], self.mean_score(a))),
+                Fallback::Longest => by(&|a| [self.longest[a], self.mean_score(a), 0.0]),
             },
-            (DecisionRule::Count, false) => by(&|a| (self.survivors[a] as f64, 0.0)),
-            (DecisionRule::Rate, false) => by(&|a| (self.rate(a), 0.0)),
-            (DecisionRule::Longest, false) => by(&|a| (self.longest[a], self.rate(a))),
+            (DecisionRule::Count, false) => by(&|a| [self.survivors[a] as f64, 0.0, 0.0]),
+            (DecisionRule::Rate, false) => by(&|a| [self.rate(a), 0.0, 0.0]),
+            (DecisionRule::Longest, false) => match &self.noisy_survivors {
+                // Of first actions whose best plans tie, the one whose plans the noise spares.
+                Some(noisy) => by(&|a| [self.longest[a], noisy[a] as f64, self.rate(a)]),
+                None => by(&|a| [self.longest[a], self.rate(a), 0.0]),
+            },
         };
         (action, fell_back)
     }
@@ -143,12 +152,20 @@ pub(crate) fn keep_best<T>(best: &mut Vec<(f64, T)>, keep: usize, score: f64, pl
 
 /// The action whose `value` is largest, compared lexicographically; ties go to the lowest
 /// index (action 0, "do nothing").
-fn argmax_by(k: usize, value: &dyn Fn(usize) -> (f64, f64)) -> usize {
+fn argmax_by(k: usize, value: &dyn Fn(usize) -> [f64; 3]) -> usize {
     let mut best = 0;
     let mut best_value = value(0);
     for a in 1..k {
         let v = value(a);
-        if v.0 > best_value.0 || (v.0 == best_value.0 && v.1 > best_value.1) {
+        // Plain compares: a NaN never wins.
+        let mut wins = false;
+        for (x, y) in v.iter().zip(&best_value) {
+            if x != y {
+                wins = x > y;
+                break;
+            }
+        }
+        if wins {
             best = a;
             best_value = v;
         }
@@ -158,5 +175,5 @@ fn argmax_by(k: usize, value: &dyn Fn(usize) -> (f64, f64)) -> usize {
 
 /// Index of the largest value; ties go to the lowest index (action 0, "do nothing").
 pub fn argmax(values: &[f64]) -> usize {
-    argmax_by(values.len(), &|i| (values[i], 0.0))
+    argmax_by(values.len(), &|i| [values[i], 0.0, 0.0])
 }

@@ -1138,3 +1138,60 @@ fn a_checked_correction_widens_the_margin_below_where_a_flap_would_not_save_the_
         "{guarded:?}, margin {spread5}"
     );
 }
+
+/// Every plan survives, except that in the noisy version (`noisy`) a plan that begins with
+/// action 0 crashes on its first step for half of the noise draws.
+struct Fragile {
+    noisy: bool,
+}
+
+impl Simulator for Fragile {
+    type State = ();
+    fn num_actions(&self) -> usize {
+        2
+    }
+    fn start(&self, _rng: &mut FastRng) {}
+    fn step(&self, _s: &mut (), t: usize, action: usize, rng: &mut FastRng) -> Contact {
+        contact(self.noisy && t == 1 && action == 0 && planner::sampling::uniform(rng) < 0.5)
+    }
+}
+
+#[test]
+fn the_noise_check_prefers_the_first_action_whose_plans_the_noise_spares() {
+    let (mean, noisy) = (Fragile { noisy: false }, Fragile { noisy: true });
+    let opts = |noise_draws| Options {
+        noise_draws,
+        ..Options::improved()
+    };
+    let budget = Budget::Samples(64);
+    // At mean impulses both first actions' plans all survive: the tie goes to action 0.
+    let plain = planner::decide_checked(&mean, Some(&noisy), &[1.0; 2], budget, &opts(0), 7, &[]);
+    assert_eq!(plain.action, 0);
+    assert!(plain.noisy_by_first.is_empty());
+    assert_eq!(plain.value_by_first[0], plain.value_by_first[1]);
+    // Flown again in the noise, action 0's plans survive about half the draws, action 1's all.
+    let checked =
+        planner::decide_checked(&mean, Some(&noisy), &[1.0; 2], budget, &opts(32), 7, &[]);
+    assert_eq!(checked.action, 1, "{:?}", checked.noisy_by_first);
+    assert_eq!(checked.noisy_by_first[1], 32);
+    assert!(
+        (8..=24).contains(&checked.noisy_by_first[0]),
+        "{:?}",
+        checked.noisy_by_first
+    );
+    // The check changes the choice only: the search drew and tallied the same plans.
+    assert_eq!(
+        (
+            checked.samples,
+            checked.survivors,
+            &checked.survivors_by_first
+        ),
+        (plain.samples, plain.survivors, &plain.survivors_by_first)
+    );
+    // Without a noisy world to fly in there is nothing to check.
+    let unchecked = planner::decide_checked(&mean, None, &[1.0; 2], budget, &opts(32), 7, &[]);
+    assert_eq!(strip_time(unchecked), strip_time(plain.clone()));
+    // Seeded: the same decision again.
+    let again = planner::decide_checked(&mean, Some(&noisy), &[1.0; 2], budget, &opts(32), 7, &[]);
+    assert_eq!(strip_time(again), strip_time(checked));
+}

@@ -109,6 +109,11 @@ pub(crate) struct AgentArgs {
     /// lead where no course survives, instead of one frame's spread (true/false).
     #[arg(long)]
     pub checked_correction: Option<bool>,
+    /// Override: fly each first action's best plans again this many times with the fitted
+    /// noise drawn per step; of first actions whose best plans tie, prefer the one whose
+    /// plans survive the most (0 = off; at most 1024).
+    #[arg(long, value_name = "K")]
+    pub noise_draws: Option<usize>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -207,6 +212,12 @@ impl AgentArgs {
                 bail!("--clearance must be a number in [0, 10], got {z}");
             }
             o.clearance = z;
+        }
+        if let Some(k) = self.noise_draws {
+            if k > 1024 {
+                bail!("--noise-draws must be at most 1024, got {k}");
+            }
+            o.noise_draws = k;
         }
         if o.carry > 64 {
             bail!("--carry must be at most 64 plans");
@@ -319,6 +330,7 @@ impl AgentArgs {
             prefer_room: None,
             soft_cap: None,
             checked_correction: None,
+            noise_draws: None,
             round: None,
             parallel_samples: false,
         }
