@@ -118,6 +118,7 @@ fn bad_flags_and_files_are_one_line_errors() {
         "--budget-samples",
     );
     fails_with(&["eval", "--games", "1000000000000"], "--games");
+    fails_with(&["eval", "--noise-draws", "1000000000"], "--noise-draws");
     fails_with(
         &[
             "eval",

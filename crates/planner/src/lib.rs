@@ -46,7 +46,7 @@ pub use tally::argmax;
 use sampling::FastRng;
 use search::{Clock, Search};
 use serde::{Deserialize, Serialize};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What an imagined step leads to, as the bird's clearance to the nearest obstacle in units
 /// of the clearance margin: `>= 1` clear, `[0, 1)` close (alive, but only if the noise is
@@ -152,8 +152,10 @@ pub fn decide<S: Simulator>(
 
 /// [`decide`], and where [`Options::noise_draws`] asks for it and `noisy` is given (the same
 /// world with its noise drawn per step and no margins), each first action's best plans flown
-/// again in it to break ties between first actions. The check runs after the budget is spent, so a wall-clock decision
-/// takes that much longer (its plan-steps count in [`Decision::plan_steps`]).
+/// again in it to break ties between first actions. Under a sample budget the check comes on
+/// top of the N samples (its plan-steps count in [`Decision::plan_steps`], its plans not in
+/// [`Decision::samples`]); under a wall-clock budget sampling stops early enough for it to fit
+/// in ε, at the time a plan has taken so far.
 pub fn decide_checked<S: Simulator>(
     sim: &S,
     noisy: Option<&S>,
@@ -169,11 +171,25 @@ pub fn decide_checked<S: Simulator>(
         search.recheck();
     }
     let mut clock = Clock::new(budget, start, opts.round);
+    let noisy = noisy.filter(|_| opts.noise_draws > 0);
+    let reserve = if noisy.is_some() {
+        search.noise_check_plans()
+    } else {
+        0
+    };
     while let Some(n) = clock.next_round() {
         // θ ~ Dir(α); plans ~ Cat(θ); simulate; survivors update α and h.
         search.round(n);
+        // Under a wall-clock budget the noise check's flights come out of ε: stop sampling
+        // when they would no longer fit, at the time a plan has taken so far.
+        if reserve > 0 && search.plans() > 0 {
+            let per_plan = start.elapsed().as_secs_f64() / search.plans() as f64;
+            if clock.would_overrun(Duration::from_secs_f64(per_plan * reserve as f64)) {
+                break;
+            }
+        }
     }
-    if let Some(noisy) = noisy.filter(|_| opts.noise_draws > 0) {
+    if let Some(noisy) = noisy {
         search.check_noise(noisy);
     }
     search.into_decision(start)

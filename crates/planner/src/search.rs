@@ -131,6 +131,13 @@ impl Clock {
         }
     }
 
+    /// Whether `extra` more from now would run past a wall-clock budget (never with a
+    /// sample budget).
+    pub(crate) fn would_overrun(&self, extra: Duration) -> bool {
+        self.deadline
+            .is_some_and(|d| Instant::now().checked_add(extra).is_none_or(|end| end >= d))
+    }
+
     /// How many samples the next round draws; None once the budget is spent.
     pub(crate) fn next_round(&mut self) -> Option<u64> {
         match self.left.as_mut() {
@@ -369,6 +376,16 @@ impl<'a, S: Simulator> Search<'a, S> {
             parent.first
         };
         parent.with_flip(step).map(|p| Plan { first, ..p })
+    }
+
+    /// Plans [`Search::check_noise`] will fly: what a wall-clock budget keeps time for.
+    pub(crate) fn noise_check_plans(&self) -> u64 {
+        (self.k * NOISE_CHECKED_PLANS * self.opts.noise_draws) as u64
+    }
+
+    /// Plans simulated so far.
+    pub(crate) fn plans(&self) -> u64 {
+        self.tally.samples
     }
 
     /// [`Options::noise_draws`]: flies each first action's best plans again in `noisy`, the
