@@ -239,8 +239,9 @@ impl Options {
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
     /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
     /// default lost 3 (README). [`Options::checked_correction`] stays off: on noisy gravity
-    /// it lost 3 of 20, as the default (README). [`Options::noise_draws`] stays off: on noisy
-    /// gravity it lost 2 of 20, within the noise of the default's 3 (README).
+    /// it lost 3 of 20, as the default (README). [`Options::noise_draws`] stays off: it lost
+    /// 2 of 20 on noisy gravity and none on noisy flaps, within the noise of the default's 3
+    /// and 1, and as the default it would change every noisy row (README).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,
