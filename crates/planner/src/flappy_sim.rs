@@ -282,14 +282,19 @@ fn clearance_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Whether the fit has measured gravity's and the flap's noise, rather than holding the
+/// defaults' made-up spreads.
+fn noise_measured(model: &FittedModel) -> bool {
+    !model
+        .defaults_in_use
+        .iter()
+        .any(|d| *d == "gravity" || *d == "flap")
+}
+
 /// z · spread(i) for i = 0 … n−1, without the cap of [`clearance_margins`] (zeros while the
 /// noise is not measured).
 fn uncapped_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
-    let measured = !model
-        .defaults_in_use
-        .iter()
-        .any(|d| *d == "gravity" || *d == "flap");
-    if z <= 0.0 || !measured {
+    if z <= 0.0 || !noise_measured(model) {
         // Defaults have made-up spreads: no margin until the noise is measured.
         return vec![0.0; n];
     }
@@ -458,16 +463,12 @@ impl FlappySim {
     /// in. None where the fit has measured no noise, so the check could not tell plans apart.
     pub fn noisy_twin(&self, observer: &Observer) -> Option<FlappySim> {
         let model = observer.model();
-        let measured = !model
-            .defaults_in_use
-            .iter()
-            .any(|d| *d == "gravity" || *d == "flap");
         let (idle_std, flap_std) = (
             cautious_std(&model.idle.gamma),
             cautious_std(&model.flap.gamma),
         );
         // Rounding leaves a deterministic fit's sd at ~1e-15, not 0.
-        if !measured || (idle_std < 1e-9 && flap_std < 1e-9) {
+        if !noise_measured(model) || (idle_std < 1e-9 && flap_std < 1e-9) {
             return None;
         }
         let n = self.margins.len();
@@ -655,11 +656,16 @@ pub fn mid_game(opts: &Options) -> FlappySim {
 /// What the bird has seen by [`mid_game`]'s decision, to build its world from (`pbbot bench`
 /// times that too).
 pub fn mid_game_view() -> (Observer, Observation) {
-    let mut env = flappy::Env::new(flappy::Preset::Dqn.rules(), flappy::Limits::default());
-    let (mut obs, _) = env.reset(5);
+    hovered(flappy::Preset::Dqn.rules(), 5, 60)
+}
+
+/// What the bird has seen after `frames` of hovering play in a game of `rules` seeded `seed`.
+fn hovered(rules: flappy::Rules, seed: u64, frames: usize) -> (Observer, Observation) {
+    let mut env = flappy::Env::new(rules, flappy::Limits::default());
+    let (mut obs, _) = env.reset(seed);
     let mut observer = Observer::new();
     observer.new_game(&obs);
-    for _ in 0..60 {
+    for _ in 0..frames {
         let a = flappy::agents::hover(&obs);
         obs = env.step(a).obs;
         observer.observe(a.index(), &obs);
@@ -722,15 +728,7 @@ mod tests {
             flap_noise_std: 0.3,
             ..flappy::Preset::Dqn.rules()
         };
-        let mut env = flappy::Env::new(rules, flappy::Limits::default());
-        let (mut obs, _) = env.reset(3);
-        let mut observer = Observer::new();
-        observer.new_game(&obs);
-        for _ in 0..150 {
-            let a = flappy::agents::hover(&obs);
-            obs = env.step(a).obs;
-            observer.observe(a.index(), &obs);
-        }
+        let (observer, obs) = hovered(rules, 3, 150);
         let sim = FlappySim::new(&observer, &obs, &opts);
         assert!(sim.margin(1) > 0.0);
         let twin = sim.noisy_twin(&observer).expect("a noisy fit");
