@@ -79,9 +79,9 @@ fn meta_for(obs: ObsKind, architecture: &str, config: &Config, state: &TrainStat
 }
 
 fn write(path: &Path, bytes: &[u8], meta: &Meta) -> Result<(), Error> {
-    let failed = |source| Error::Write {
+    let failed = |error| Error::Write {
         path: path.display().to_string(),
-        source,
+        error,
     };
     atomic_write(path, bytes).map_err(failed)?;
     let pretty = serde_json::to_vec_pretty(meta).map_err(encode)?;
@@ -161,9 +161,9 @@ fn tensor_f32(st: &SafeTensors, name: &str, shape: &[usize]) -> Result<Vec<f32>,
 /// formats, versions, architectures and shapes with a one-line reason.
 pub fn load(path: &Path) -> Result<Loaded, Error> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+    let bytes = std::fs::read(path).map_err(|error| Error::Read {
         path: name.clone(),
-        source,
+        error,
     })?;
     let corrupt = |reason: String| Error::Corrupt {
         path: name.clone(),

@@ -30,20 +30,20 @@ pub enum Error {
     #[error("{0}")]
     Config(String),
     /// A model file that cannot be read.
-    #[error("cannot read model file {path}: {source}")]
+    #[error("cannot read model file {path}: {error}")]
     Read {
         /// The file.
         path: String,
         /// Why.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A model file (or its sidecar) that cannot be written.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}: {error}")]
     Write {
         /// The file.
         path: String,
         /// Why.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// Not a pbbot A3C model, or a damaged one.
     #[error("model file {path} is corrupt or not a pbbot A3C model: {reason}")]

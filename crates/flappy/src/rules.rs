@@ -290,12 +290,12 @@ pub enum RulesError {
     )]
     UnknownPreset(String),
     /// The physics file could not be read.
-    #[error("cannot read physics file {path}: {source}")]
+    #[error("cannot read physics file {path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The TOML did not parse or named an unknown field.
     #[error("invalid physics file {path}: {message}")]
@@ -402,9 +402,9 @@ impl Rules {
 
     /// Reads a TOML overlay from a file (see [`Rules::overlay_toml`]).
     pub fn overlay_file(base: &Rules, path: &Path) -> Result<Rules, RulesError> {
-        let text = std::fs::read_to_string(path).map_err(|source| RulesError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| RulesError::Io {
             path: path.display().to_string(),
-            source,
+            error,
         })?;
         Rules::overlay_toml(base, &text, &path.display().to_string())
     }

@@ -13,6 +13,7 @@ mod ui;
 
 use anyhow::Result;
 use clap::Parser;
+use clap::error::ErrorKind;
 
 fn main() {
     // Behave like other command-line tools when the reader of stdout goes away (`| head`):
@@ -23,10 +24,38 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    if let Err(e) = run(args::Cli::parse().command) {
+    let cli = match args::Cli::try_parse() {
+        Ok(cli) => cli,
+        // Help (asked for, or for a bare `pbbot`) and version as clap writes them; a bad flag
+        // is one line.
+        Err(e)
+            if !e.use_stderr()
+                || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+        {
+            e.exit()
+        }
+        Err(e) => {
+            eprintln!("{}", one_line(&e.render().to_string()));
+            std::process::exit(2);
+        }
+    };
+    if let Err(e) = run(cli.command) {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
+}
+
+/// clap's usage error on one line: its message and any tip or list of possible values, without
+/// the usage block and the pointer to `--help`, which follows instead.
+fn one_line(rendered: &str) -> String {
+    let kept: Vec<&str> = rendered
+        .lines()
+        .map(str::trim)
+        .filter(|l| {
+            !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more information")
+        })
+        .collect();
+    format!("{} (see --help)", kept.join(" "))
 }
 
 fn run(command: args::Command) -> Result<()> {

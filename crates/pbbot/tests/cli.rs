@@ -119,6 +119,14 @@ fn bad_flags_and_files_are_one_line_errors() {
     );
     fails_with(&["eval", "--games", "1000000000000"], "--games");
     fails_with(&["eval", "--noise-draws", "1000000000"], "--noise-draws");
+    // What clap refuses is one line too (its usage block and pointer to --help folded).
+    fails_with(
+        &["eval", "--margin-from-first-flap", "maybe"],
+        "possible values",
+    );
+    fails_with(&["eval", "--games", "abc"], "--games");
+    fails_with(&["eval", "--no-such-flag"], "--no-such-flag");
+    fails_with(&["no-such-command"], "no-such-command");
     fails_with(
         &[
             "eval",
@@ -166,6 +174,12 @@ fn bad_flags_and_files_are_one_line_errors() {
     fails_with(
         &["eval", "--physics", "/no/such/file.toml"],
         "cannot read physics file",
+    );
+    let (_, _, err) = pbbot(&["eval", "--physics", "/no/such/file.toml"]);
+    assert_eq!(
+        err.matches("os error").count(),
+        1,
+        "the OS's reason once: {err}"
     );
     let dir = std::env::temp_dir().join(format!("pbbot-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
