@@ -43,7 +43,9 @@ pub struct BirdState {
     /// The imagined pipe last met, and its gap top.
     slot: i64,
     top: f64,
-    /// Frames since the plan's last flap (or since now).
+    /// Frames since the plan's last flap (or since now), the index of its margin; a plan that
+    /// has not flapped counts from [`FlappySim::unflapped_start`] instead
+    /// ([`Options::margin_from_first_flap`]).
     since_flap: usize,
     /// Where in the next gap the pilot aims the bird's top edge (0 = gap top, 1 = lowest).
     aim: f64,
@@ -69,8 +71,15 @@ pub struct FlappySim {
     v0: f64,
     /// What the bird may touch at each future step (index t), in one flat array.
     bands: Vec<Band>,
-    /// Clearance margin by frames since the last flap (the last entry holds beyond).
+    /// Clearance margin by frames since the last flap (the last entry holds beyond), and with
+    /// [`Options::margin_from_first_flap`], after those `flapped_len`, the margins of a course
+    /// that has not flapped, by frames since now.
     margins: Vec<f64>,
+    /// Entries of `margins` for courses that have flapped.
+    flapped_len: usize,
+    /// Where a plan's `since_flap` starts: 0, or `flapped_len` where the margins of courses
+    /// that have not flapped follow.
+    unflapped_start: usize,
     /// 1 / margins (∞ for none), so a step multiplies instead of dividing.
     inv_margins: Vec<f64>,
     /// The margins above before their cap, where [`Options::soft_cap`] ranks the steps
@@ -215,7 +224,7 @@ fn aims(bands: &[Band], beyond: (f64, f64), flap: &FlapCourse, window: usize) ->
 /// plus what the fit is unsure of (the standard error of each mean, which shifts every frame
 /// alike: a velocity offset for the flap, an acceleration for gravity), so a model fitted from
 /// few frames plans with more room and one fitted from many with its noise alone.
-fn height_spreads(model: &FittedModel, n: usize) -> impl Iterator<Item = f64> {
+fn height_spreads(model: &FittedModel, n: usize, flapped: bool) -> impl Iterator<Item = f64> {
     // The bounded sds once per decision, not once per frame of the horizon.
     let known = |e: &Estimate, sd: f64| {
         if e.n == 0 {
@@ -228,6 +237,8 @@ fn height_spreads(model: &FittedModel, n: usize) -> impl Iterator<Item = f64> {
         cautious_std(&model.flap.gamma),
         cautious_std(&model.idle.gamma),
     );
+    // A course that has not flapped carries none of the flap's noise: the velocity now is seen.
+    let flap_sd = if flapped { flap_sd } else { 0.0 };
     let flap_se = known(&model.flap.gamma, flap_sd);
     let gravity_se = known(&model.idle.gamma, gravity_sd);
     (0..n).map(move |i| {
@@ -274,9 +285,9 @@ fn chi2_lower_quantile_01(k: f64) -> f64 {
 /// The clearance margin for a bird that last flapped `i` frames ago (index i): z ·
 /// spread(i), at most a quarter of the room in a gap. The plan re-decides every frame and a
 /// flap is its correction, so what it cannot correct is the spread since its last flap.
-fn clearance_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
+fn clearance_margins(model: &FittedModel, z: f64, n: usize, flapped: bool) -> Vec<f64> {
     let room = (model.gap_size - model.bird_size.1).max(0.0);
-    uncapped_margins(model, z, n)
+    uncapped_margins(model, z, n, flapped)
         .into_iter()
         .map(|m| m.min(room / 4.0))
         .collect()
@@ -293,12 +304,33 @@ fn noise_measured(model: &FittedModel) -> bool {
 
 /// z · spread(i) for i = 0 … n−1, without the cap of [`clearance_margins`] (zeros while the
 /// noise is not measured).
-fn uncapped_margins(model: &FittedModel, z: f64, n: usize) -> Vec<f64> {
+fn uncapped_margins(model: &FittedModel, z: f64, n: usize, flapped: bool) -> Vec<f64> {
     if z <= 0.0 || !noise_measured(model) {
         // Defaults have made-up spreads: no margin until the noise is measured.
         return vec![0.0; n];
     }
-    height_spreads(model, n).map(|spread| z * spread).collect()
+    height_spreads(model, n, flapped)
+        .map(|spread| z * spread)
+        .collect()
+}
+
+/// The margins of courses that have flapped, as `table(true)` gives them, then, with `split`,
+/// those of courses that have not (`table(false)`), and where the second table starts. Split,
+/// each table is one entry longer, its last entry repeated: a course's index runs one past
+/// the horizon (its step in the last frame), and must still read its own table.
+fn margin_layout(split: bool, table: impl Fn(bool) -> Vec<f64>) -> (Vec<f64>, usize) {
+    let mut margins = table(true);
+    if !split {
+        return (margins, 0);
+    }
+    let padded = |mut t: Vec<f64>| {
+        t.push(t.last().copied().unwrap_or(0.0));
+        t
+    };
+    margins = padded(margins);
+    let flapped_len = margins.len();
+    margins.extend(padded(table(false)));
+    (margins, flapped_len)
 }
 
 impl FlappySim {
@@ -309,12 +341,27 @@ impl FlappySim {
         let model = observer.model();
         let velocity = observer.velocity();
         let n = opts.horizon_cap.max(1) + 1;
-        let margins = match opts.impulses {
-            Impulses::Mean => clearance_margins(model, opts.clearance, n),
-            Impulses::Sampled => vec![0.0; n],
+        // A path flap's noise goes on after the flap, through its moves: there an idle course
+        // carries it too.
+        let split = opts.margin_from_first_flap
+            && opts.impulses == Impulses::Mean
+            && model.flap.kind != EffectKind::Path;
+        let (margins, unflapped_start) = match opts.impulses {
+            Impulses::Mean => margin_layout(split, |flapped| {
+                clearance_margins(model, opts.clearance, n, flapped)
+            }),
+            Impulses::Sampled => (vec![0.0; n], 0),
+        };
+        let flapped_len = if split {
+            unflapped_start
+        } else {
+            margins.len()
         };
         let uncapped = if opts.soft_cap && opts.impulses == Impulses::Mean {
-            uncapped_margins(model, opts.clearance, n)
+            margin_layout(split, |flapped| {
+                uncapped_margins(model, opts.clearance, n, flapped)
+            })
+            .0
         } else {
             Vec::new()
         };
@@ -421,8 +468,9 @@ impl FlappySim {
                         flap_sets: model.flap.kind == EffectKind::Set,
                     };
                     // The rollouts' margins: growing above since the last flap, one frame's below.
+                    // (The pass keeps the flapped courses' margins, whatever the option.)
                     let below = margins.get(1).copied().unwrap_or(0.0);
-                    Viability::new(&land, dynamics, &margins, below)
+                    Viability::new(&land, dynamics, &margins[..flapped_len], below)
                 })
                 .flatten();
         FlappySim {
@@ -431,6 +479,8 @@ impl FlappySim {
             bands,
             inv_margins: margins.iter().map(|m| 1.0 / m).collect(),
             margined,
+            flapped_len,
+            unflapped_start,
             uncapped,
             prefer_room: opts.prefer_room,
             exact_impulses: !noisy && model.flap.kind != EffectKind::Path,
@@ -473,6 +523,8 @@ impl FlappySim {
         }
         let n = self.margins.len();
         Some(FlappySim {
+            unflapped_start: 0,
+            flapped_len: n,
             margins: vec![0.0; n],
             inv_margins: vec![f64::INFINITY; n],
             margined: false,
@@ -497,7 +549,7 @@ impl FlappySim {
     /// The clearance margin (px) kept from obstacles above a bird that last flapped `frames`
     /// ago (below it, `margin(1)`).
     pub fn margin(&self, frames: usize) -> f64 {
-        self.margins[frames.min(self.margins.len() - 1)]
+        self.margins[frames.min(self.flapped_len - 1)]
     }
 
     #[cold]
@@ -522,7 +574,7 @@ impl Simulator for FlappySim {
             key: rng.next_u64(),
             slot: -1,
             top: 0.0,
-            since_flap: 0,
+            since_flap: self.unflapped_start,
             aim: match self.aims {
                 Some(_) => AIM_RANGE.0 + (AIM_RANGE.1 - AIM_RANGE.0) * uniform(rng),
                 None => 0.0,
@@ -760,6 +812,66 @@ mod tests {
     }
 
     #[test]
+    fn a_course_that_has_not_flapped_carries_only_gravity_s_spread() {
+        // A noisy flap and exact gravity: idling's course is known, a flap's is not.
+        let rules = flappy::Rules {
+            flap_noise_std: 0.3,
+            ..flappy::Preset::Dqn.rules()
+        };
+        let (observer, obs) = hovered(rules, 3, 150);
+        let off_opts = Options {
+            margin_from_first_flap: false,
+            ..Options::improved()
+        };
+        let off = FlappySim::new(&observer, &obs, &off_opts);
+        let on = FlappySim::new(&observer, &obs, &Options::improved());
+        assert_eq!(
+            on.unflapped_start, on.flapped_len,
+            "the default splits the margins"
+        );
+        for k in 0..off.horizon_cap() + 3 {
+            assert_eq!(on.margin(k), off.margin(k), "after a flap, as before: {k}");
+        }
+        assert!(off.margin(11) > 2.0, "{}", off.margin(11));
+        // Flies `flaps_at` (a flap at those steps, idling elsewhere) for 11 steps and returns
+        // the contact of the last one.
+        let flown = |sim: &FlappySim, flaps_at: &[usize]| {
+            let mut rng = FastRng::new(7);
+            let mut s = sim.start(&mut rng);
+            let mut contact = CLEAR;
+            for t in 0..11 {
+                contact = sim.step(&mut s, t, usize::from(flaps_at.contains(&t)), &mut rng);
+            }
+            (contact, s.y)
+        };
+        for flaps_at in [&[][..], &[0], &[3]] {
+            // The sky is open, but for an edge 1 px above where the mean course is at step 10.
+            let mut open = on.clone();
+            for b in &mut open.bands {
+                (b.lo, b.hi, b.unseen) = (f64::NEG_INFINITY, 1e9, -1);
+            }
+            let (_, y) = flown(&open, flaps_at);
+            let mut near = open.clone();
+            near.bands[10].lo = y - 1.0;
+            let near_off = FlappySim {
+                margins: off.margins.clone(),
+                inv_margins: off.inv_margins.clone(),
+                flapped_len: off.flapped_len,
+                unflapped_start: off.unflapped_start,
+                ..near.clone()
+            };
+            let (with, _) = flown(&near, flaps_at);
+            let (without, _) = flown(&near_off, flaps_at);
+            assert!(without < 1.0, "inside the flap's spread: {without}");
+            if flaps_at.is_empty() {
+                assert_eq!(with, CLEAR, "no flap, no flap noise, and gravity is exact");
+            } else {
+                assert_eq!(with, without, "the spread since the flap, as before");
+            }
+        }
+    }
+
+    #[test]
     fn from_its_lowest_aim_a_flap_clears_every_upper_pipe_it_will_meet() {
         let mut model = Observer::new().model().clone();
         model.flap.kind = EffectKind::Set;
@@ -803,7 +915,7 @@ mod tests {
 
     #[test]
     fn a_fit_from_few_frames_plans_with_more_room() {
-        let margin = |n| clearance_margins(&noisy_model(n), 2.0, 21)[10];
+        let margin = |n| clearance_margins(&noisy_model(n), 2.0, 21, true)[10];
         // Noise alone at t = 10: sqrt((0.3·10)² + 0.1²·10³/3) = 3.512, times z = 2.
         let noise_only = 2.0 * (9.0f64 + 1000.0 / 300.0).sqrt();
         assert!((margin(usize::MAX / 2) - noise_only).abs() < 1e-6);
@@ -818,7 +930,7 @@ mod tests {
         let mut exact = noisy_model(3);
         exact.flap.gamma.std = 0.0;
         exact.idle.gamma.std = 0.0;
-        assert_eq!(clearance_margins(&exact, 2.0, 21)[10], 0.0);
+        assert_eq!(clearance_margins(&exact, 2.0, 21, true)[10], 0.0);
     }
 
     #[test]

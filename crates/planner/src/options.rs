@@ -191,6 +191,14 @@ pub struct Options {
     /// with fitted noise; 0 = off.
     #[serde(default)]
     pub noise_draws: usize,
+    /// A course that has not flapped yet carries only gravity's spread from now (and what the
+    /// fit is unsure of in gravity's mean), since the bird's velocity now is seen: the flap's
+    /// noise enters a course's margin at its first flap. Of two first actions that lead the
+    /// mean bird to the same place, idling then keeps more room than a flap that adds only
+    /// its noise. false = every course's margin counts the flap's spread from now. Only worlds
+    /// with clearance margins and a noisy flap that sets or adds a velocity are changed (a path
+    /// flap's noise goes on through its moves after the flap).
+    pub margin_from_first_flap: bool,
 }
 
 /// Best plans per first action that [`Options::noise_draws`] flies again.
@@ -226,15 +234,17 @@ impl Options {
             soft_cap: false,
             checked_correction: false,
             noise_draws: 0,
+            margin_from_first_flap: false,
         }
     }
 
     /// The default: normalised α updates, the longest-survival decision (with clearance:
     /// see [`DecisionRule::Longest`]), common random numbers across first actions, plans
     /// carried over between decisions and refined within one, mean impulses with a clearance
-    /// margin of 4.5σ, unseen pipes as the span of the gaps seen, an initial horizon of 60
-    /// frames, and plans handed to the world's pilot after a sampled prefix of up to 1 + 4
-    /// actions. [`Options::viability`] stays off: it fixed the crashes it was built for, but
+    /// margin of 4.5σ whose flap spread starts at a course's first flap
+    /// ([`Options::margin_from_first_flap`]), unseen pipes as the span of the gaps seen, an
+    /// initial horizon of 60 frames, and plans handed to the world's pilot after a sampled
+    /// prefix of up to 1 + 4 actions. [`Options::viability`] stays off: it fixed the crashes it was built for, but
     /// a screen on noisy worlds lost games with it and it slows the rollouts (README).
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
     /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
@@ -264,6 +274,10 @@ impl Options {
             // The next gap and the one after it (72 frames with the default pipes: the 90-frame
             // cap stands there).
             horizon_pipes: 2.0,
+            // A flap's noise enters a course at its flap (measured in the README's noise
+            // tables: on flaps with twice the goal's noise, 4 crashes in 3,579 pipes against 10
+            // in 3,132).
+            margin_from_first_flap: true,
             ..Options::paper()
         }
     }

@@ -1028,13 +1028,23 @@ fn a_clear_step_reports_the_px_it_spares_beyond_the_margin() {
     assert!(plain.iter().all(|c| *c == planner::CLEAR), "{plain:?}");
 }
 
+/// The default, but with every course's margin counting the flap's spread from now: these
+/// worlds' only noise is the flap's, so under the default a course that idles from now has no
+/// margin at all, and the options below act on the margins of idle steps.
+fn margins_from_now() -> Options {
+    Options {
+        margin_from_first_flap: false,
+        ..Options::improved()
+    }
+}
+
 #[test]
 fn a_soft_cap_ranks_the_steps_between_the_capped_and_the_uncapped_margin() {
     let (mut observer, obs) = noisy_observer();
     let with = |soft_cap, prefer_room| Options {
         soft_cap,
         prefer_room,
-        ..Options::improved()
+        ..margins_from_now()
     };
     // Where a resting bird will be after each of 20 idle frames, from the room it keeps
     // above the ground with nothing else in sight.
@@ -1080,7 +1090,7 @@ fn a_checked_correction_widens_the_margin_below_where_a_flap_would_not_save_the_
     let (mut observer, obs) = noisy_observer();
     let checked = Options {
         checked_correction: true,
-        ..Options::improved()
+        ..margins_from_now()
     };
     // Where a resting bird is after each of 5 idle frames (a probe: the rest is a frame the
     // fit learns from, so the test's observer sees it once, as the probe does).
@@ -1122,14 +1132,11 @@ fn a_checked_correction_widens_the_margin_below_where_a_flap_would_not_save_the_
     // With the high pipe alone a flap on frame 5 leaves a way on: the margin below stays
     // one frame's spread, and frame 5 is clear either way.
     let alone = idle_contacts(&observer, &at, &checked, 5);
-    assert_eq!(
-        alone,
-        idle_contacts(&observer, &at, &Options::improved(), 5)
-    );
+    assert_eq!(alone, idle_contacts(&observer, &at, &margins_from_now(), 5));
     assert_eq!(alone[4], planner::CLEAR, "{alone:?}");
     // With the low gap behind it, that flap is no correction: frame 5 is inside the margin.
     let at = resting_at(&mut observer, &obs, y0, &[high, low]);
-    let plain = idle_contacts(&observer, &at, &Options::improved(), 5);
+    let plain = idle_contacts(&observer, &at, &margins_from_now(), 5);
     assert_eq!(plain[4], planner::CLEAR, "{plain:?}");
     let guarded = idle_contacts(&observer, &at, &checked, 5);
     let spread5 = planner::flappy_sim::FlappySim::new(&observer, &at, &checked).margin(5);

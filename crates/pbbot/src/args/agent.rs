@@ -114,6 +114,10 @@ pub(crate) struct AgentArgs {
     /// plans survive the most (0 = off; at most 1024).
     #[arg(long, value_name = "K")]
     pub noise_draws: Option<usize>,
+    /// Override: a course's margin counts the flap's noise only from its first flap; before
+    /// it, gravity's spread alone, since the velocity now is seen (true/false).
+    #[arg(long)]
+    pub margin_from_first_flap: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -174,6 +178,9 @@ impl AgentArgs {
         o.prefer_room = self.prefer_room.unwrap_or(o.prefer_room);
         o.soft_cap = self.soft_cap.unwrap_or(o.soft_cap);
         o.checked_correction = self.checked_correction.unwrap_or(o.checked_correction);
+        o.margin_from_first_flap = self
+            .margin_from_first_flap
+            .unwrap_or(o.margin_from_first_flap);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!("--pilot must be a fraction in [0, 1], got {f}");
@@ -331,6 +338,7 @@ impl AgentArgs {
             soft_cap: None,
             checked_correction: None,
             noise_draws: None,
+            margin_from_first_flap: None,
             round: None,
             parallel_samples: false,
         }
