@@ -196,6 +196,7 @@ fn bad_flags_and_files_are_one_line_errors() {
         &["eval", "--physics", bad.to_str().unwrap()],
         "invalid physics file",
     );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -216,6 +217,7 @@ fn rules_output_is_a_valid_physics_file() {
         file.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -241,6 +243,7 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         out.contains("gravity") && out.contains("fit converged"),
         "{out}"
     );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 fn shipped_prior() -> String {
@@ -317,6 +320,7 @@ fn bad_prior_and_dataset_files_are_one_line_errors() {
         ],
         "corrupt or truncated",
     );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -370,6 +374,7 @@ fn collect_then_train_a_tiny_prior() {
         "--heldout",
     );
     assert!(!none.exists());
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// Runs `pbbot serve --stdio` on `input` lines and returns the reply lines.

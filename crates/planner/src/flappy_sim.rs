@@ -9,8 +9,9 @@
 //! The noise of the fitted model enters in one of two ways ([`Impulses`]): a Gaussian draw
 //! per step, or, by default, the mean impulse with obstacles widened by a clearance margin:
 //! above the bird, z times the spread the noise gives its height since its last flap (a rise,
-//! or a fall towards a lower gap, cannot be corrected); below it, one frame's spread (a flap
-//! corrects at once).
+//! or a fall towards a lower gap, cannot be corrected), or, for a course that has not flapped
+//! yet, gravity's spread alone since now (the velocity now is seen); below it, one frame's
+//! spread (a flap corrects at once).
 //!
 //! The pilot ([`Simulator::pilot`]) is the rule of thumb a player starts from: flap when
 //! idling would take the bird below its aim, a height in the gap it must pass next (or in
