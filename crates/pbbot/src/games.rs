@@ -28,8 +28,7 @@ pub(crate) fn evaluate(
         bar.inc(1)
     });
     bar.finish_and_clear();
-    let (mode, budget) = agent.labels()?;
-    Ok(summarise(name, mode, budget, &results))
+    Ok(summarise(name, agent.labels()?, &results))
 }
 
 /// One row's games with every game's action log (for replays).
@@ -48,8 +47,7 @@ pub(crate) fn play_logged(
     });
     bar.finish_and_clear();
     let (results, logs): (Vec<_>, Vec<_>) = played.into_iter().unzip();
-    let (mode, budget) = agent.labels()?;
-    Ok((summarise(name, mode, budget, &results), logs))
+    Ok((summarise(name, agent.labels()?, &results), logs))
 }
 
 /// Runs `f` on a pool of `threads` workers (None: rayon's default, all cores).

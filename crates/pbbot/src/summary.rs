@@ -31,6 +31,11 @@ pub(crate) struct Summary {
     /// The budget, for PB agents (e.g. `1.5ms` or `256 samples`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub budget: Option<String>,
+    /// Every planner option the games were played with, for PB agents, as the mode and the
+    /// flags set them (a world may stretch the horizon: `horizon_pipes`), so a result says
+    /// which planner made it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub options: Option<planner::Options>,
     /// Every game.
     pub games: Vec<GameRow>,
     /// Games that ended in a crash, by what the bird hit (the rest reached a limit).
@@ -55,11 +60,14 @@ pub(crate) struct Summary {
 
 pub(crate) use experiment::stats::{mean_ci, median};
 
+/// What names a planner's games: its mode, its budget and its options (all None for other
+/// agents).
+pub(crate) type Labels = (Option<String>, Option<String>, Option<planner::Options>);
+
 /// Summarises a set of games.
 pub(crate) fn summarise(
     agent: String,
-    mode: Option<String>,
-    budget: Option<String>,
+    (mode, budget, options): Labels,
     results: &[GameResult],
 ) -> Summary {
     let scores: Vec<f64> = results.iter().map(|r| f64::from(r.score)).collect();
@@ -72,6 +80,7 @@ pub(crate) fn summarise(
         agent,
         mode,
         budget,
+        options,
         games: results
             .iter()
             .map(|r| GameRow {

@@ -237,6 +237,29 @@ fn eval_out_is_written_and_fit_prints_the_model() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert_eq!(v["agent"], "idle");
+    assert!(v.get("options").is_none(), "no planner, no planner options");
+    // A planner's summary names every option it played with, flags included.
+    let (code, _, err) = pbbot(&[
+        "eval",
+        "--games",
+        "1",
+        "--budget-samples",
+        "16",
+        "--max-score",
+        "1",
+        "--margin-from-first-flap",
+        "false",
+        "--clearance",
+        "3",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(v["options"]["margin_from_first_flap"], false);
+    assert_eq!(v["options"]["clearance"], 3.0);
+    assert_eq!(v["options"]["pilot"], 1.0, "the improved mode's");
     let (code, out, _) = pbbot(&["fit", "--frames", "200"]);
     assert_eq!(code, 0);
     assert!(

@@ -291,15 +291,16 @@ impl AgentArgs {
         })))
     }
 
-    /// The mode and budget labels of a planner's results (None, None for other agents).
-    pub(crate) fn labels(&self) -> Result<(Option<String>, Option<String>)> {
+    /// The mode, budget and options of a planner's results (all None for other agents).
+    pub(crate) fn labels(&self) -> Result<crate::summary::Labels> {
         if self.kind()?.is_planner() {
             Ok((
                 Some(agents::mode_name(self.mode).to_string()),
                 Some(agents::budget_label(self.budget()?)),
+                Some(self.options()?),
             ))
         } else {
-            Ok((None, None))
+            Ok((None, None, None))
         }
     }
 }
