@@ -197,7 +197,9 @@ pub struct Options {
     /// mean bird to the same place, idling then keeps more room than a flap that adds only
     /// its noise. false = every course's margin counts the flap's spread from now. Only worlds
     /// with clearance margins and a noisy flap that sets or adds a velocity are changed (a path
-    /// flap's noise goes on through its moves after the flap).
+    /// flap's noise goes on through its moves after the flap). Options saved before it existed
+    /// read as false, the planner they were saved from.
+    #[serde(default)]
     pub margin_from_first_flap: bool,
 }
 
