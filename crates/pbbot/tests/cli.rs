@@ -14,7 +14,8 @@ fn pbbot(args: &[&str]) -> (i32, String, String) {
     )
 }
 
-fn fails_with(args: &[&str], want: &str) {
+/// Runs `args`, checks that it fails with a one-line error containing `want`, and returns it.
+fn fails_with(args: &[&str], want: &str) -> String {
     let (code, _, err) = pbbot(args);
     assert_ne!(code, 0, "{args:?} must fail");
     assert!(
@@ -27,6 +28,7 @@ fn fails_with(args: &[&str], want: &str) {
         1,
         "{args:?}: error must be one line: {err:?}"
     );
+    err
 }
 
 #[test]
@@ -171,11 +173,10 @@ fn bad_flags_and_files_are_one_line_errors() {
         "--games",
     );
     fails_with(&["eval", "--preset", "mario"], "unknown preset `mario`");
-    fails_with(
+    let err = fails_with(
         &["eval", "--physics", "/no/such/file.toml"],
         "cannot read physics file",
     );
-    let (_, _, err) = pbbot(&["eval", "--physics", "/no/such/file.toml"]);
     assert_eq!(
         err.matches("os error").count(),
         1,
@@ -234,8 +235,10 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         file.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let summary = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap()
+    };
+    let v = summary();
     assert_eq!(v["agent"], "idle");
     assert!(v.get("options").is_none(), "no planner, no planner options");
     // A planner's summary names every option it played with, flags included.
@@ -255,8 +258,7 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         file.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let v = summary();
     assert_eq!(v["options"]["margin_from_first_flap"], false);
     assert_eq!(v["options"]["clearance"], 3.0);
     assert_eq!(v["options"]["pilot"], 1.0, "the improved mode's");

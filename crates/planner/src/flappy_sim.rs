@@ -845,24 +845,20 @@ mod tests {
             }
             (contact, s.y)
         };
-        for flaps_at in [&[][..], &[0], &[3]] {
-            // The sky is open, but for an edge 1 px above where the mean course is at step 10.
-            let mut open = on.clone();
+        // `sim` with an open sky, but for an edge 1 px above where the mean course of
+        // `flaps_at` is at step 10 (the mean course does not depend on the margins).
+        let edged = |sim: &FlappySim, flaps_at: &[usize]| {
+            let mut open = sim.clone();
             for b in &mut open.bands {
                 (b.lo, b.hi, b.unseen) = (f64::NEG_INFINITY, 1e9, -1);
             }
             let (_, y) = flown(&open, flaps_at);
-            let mut near = open.clone();
-            near.bands[10].lo = y - 1.0;
-            let near_off = FlappySim {
-                margins: off.margins.clone(),
-                inv_margins: off.inv_margins.clone(),
-                flapped_len: off.flapped_len,
-                unflapped_start: off.unflapped_start,
-                ..near.clone()
-            };
-            let (with, _) = flown(&near, flaps_at);
-            let (without, _) = flown(&near_off, flaps_at);
+            open.bands[10].lo = y - 1.0;
+            open
+        };
+        for flaps_at in [&[][..], &[0], &[3]] {
+            let (with, _) = flown(&edged(&on, flaps_at), flaps_at);
+            let (without, _) = flown(&edged(&off, flaps_at), flaps_at);
             assert!(without < 1.0, "inside the flap's spread: {without}");
             if flaps_at.is_empty() {
                 assert_eq!(with, CLEAR, "no flap, no flap noise, and gravity is exact");
