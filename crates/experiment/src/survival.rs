@@ -4,6 +4,8 @@
 //! median survival with a 95% confidence interval, restricted mean survival up to the cap,
 //! the log-rank test between curves and, for settings that share seeds, a paired sign test.
 
+use physics::erfc;
+
 /// One game as a survival time.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Lifetime {
@@ -161,22 +163,6 @@ pub fn log_rank(a: &[Lifetime], b: &[Lifetime]) -> (f64, f64) {
 /// P(χ²₁ ≥ x) = erfc(√(x/2)).
 pub fn chi2_1_p(x: f64) -> f64 {
     erfc((x / 2.0).sqrt())
-}
-
-/// The complementary error function (Numerical Recipes' Chebyshev fit, |error| < 1.2e-7).
-pub fn erfc(x: f64) -> f64 {
-    let z = x.abs();
-    let t = 1.0 / (1.0 + 0.5 * z);
-    let poly = -z * z - 1.265_512_23
-        + t * (1.000_023_68
-            + t * (0.374_091_96
-                + t * (0.096_784_18
-                    + t * (-0.186_288_06
-                        + t * (0.278_868_07
-                            + t * (-1.135_203_98
-                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
-    let r = t * poly.exp();
-    if x >= 0.0 { r } else { 2.0 - r }
 }
 
 /// A paired comparison of two settings over the same seeds.
@@ -392,10 +378,7 @@ mod tests {
     }
 
     #[test]
-    fn erfc_matches_known_values() {
-        assert!((erfc(0.0) - 1.0).abs() < 1e-7);
-        assert!((erfc(1.0) - 0.157_299_207).abs() < 1e-7);
-        assert!((erfc(-1.0) - 1.842_700_793).abs() < 1e-7);
+    fn the_chi_square_tail_matches_known_values() {
         // χ²₁ = 3.841 is the 5% point.
         assert!((chi2_1_p(3.841_459) - 0.05).abs() < 1e-5);
     }

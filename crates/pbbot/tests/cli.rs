@@ -252,6 +252,8 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         "1",
         "--margin-from-first-flap",
         "false",
+        "--terminal-spread",
+        "true",
         "--clearance",
         "3",
         "--out",
@@ -260,6 +262,7 @@ fn eval_out_is_written_and_fit_prints_the_model() {
     assert_eq!(code, 0, "{err}");
     let v = summary();
     assert_eq!(v["options"]["margin_from_first_flap"], false);
+    assert_eq!(v["options"]["terminal_spread"], true);
     assert_eq!(v["options"]["clearance"], 3.0);
     assert_eq!(v["options"]["pilot"], 1.0, "the improved mode's");
     let (code, out, _) = pbbot(&["fit", "--frames", "200"]);

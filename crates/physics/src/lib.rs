@@ -22,9 +22,11 @@
 
 mod model;
 mod observer;
+mod stats;
 
 pub use model::{ActionEffect, Ceiling, EffectKind, Estimate, FittedModel};
 pub use observer::Observer;
+pub use stats::{erfc, normal_cdf};
 
 /// Transitions kept for refitting (about 34 s of play); older ones are forgotten.
 pub const HISTORY: usize = 1024;

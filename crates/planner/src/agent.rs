@@ -3,7 +3,8 @@
 
 use crate::flappy_sim::FlappySim;
 use crate::record::{Recorder, Trajectory};
-use crate::{Budget, Decision, DecisionRule, Impulses, Options, decide_checked};
+use crate::survival::{REPASS_FRAMES, SurvivalGrid};
+use crate::{Budget, Decision, DecisionRule, Impulses, Options, SURVIVAL_MARGIN, decide_checked};
 use flappy::agents::{Agent, AgentStats};
 use flappy::render::FrameStack;
 use flappy::{Action, Observation, splitmix64};
@@ -72,6 +73,21 @@ impl Prior for Rescaled {
 /// Receives every decision (traces, viewers).
 pub type DecisionSink = Box<dyn FnMut(&Decision, &Observer) + Send>;
 
+/// One survival pass and the frames it serves ([`Options::survival_grid`]).
+struct SurvivalPass {
+    /// The frame whose world the pass stepped from (its step 0).
+    frame: u64,
+    /// Where the newest pipe on screen was then (−∞ for none): pipes only move left, so a
+    /// newest pipe further right is a new one, which calls for a new pass.
+    newest_x: f64,
+    grid: SurvivalGrid,
+}
+
+/// The newest pipe's x (−∞ with none on screen).
+fn newest_pipe_x(obs: &Observation) -> f64 {
+    obs.pipes().last().map_or(f64::NEG_INFINITY, |p| p.x)
+}
+
 /// A probabilistic-programming bot.
 pub struct PbAgent {
     name: String,
@@ -92,6 +108,8 @@ pub struct PbAgent {
     plans: Vec<Trajectory>,
     /// The last decision, kept only when recording plans (viewers read it).
     last: Option<Decision>,
+    /// The survival pass serving this frame, if any.
+    survival: Option<SurvivalPass>,
 }
 
 impl PbAgent {
@@ -113,6 +131,7 @@ impl PbAgent {
             record_plans: 0,
             plans: Vec::new(),
             last: None,
+            survival: None,
         }
     }
 
@@ -148,6 +167,57 @@ impl PbAgent {
     pub fn observer_mut(&mut self) -> &mut Observer {
         &mut self.observer
     }
+
+    /// Judges `decision` by the survival pass, running a new pass where the last one is
+    /// stale, and takes the other action where its chance is clearly higher. The pass's time
+    /// counts in the decision's.
+    fn check_survival(&mut self, obs: &Observation, options: &Options, decision: &mut Decision) {
+        let start = Instant::now();
+        let newest_x = newest_pipe_x(obs);
+        let stale = self
+            .survival
+            .as_ref()
+            .is_none_or(|p| newest_x > p.newest_x || self.frame - p.frame >= REPASS_FRAMES as u64);
+        if stale {
+            // Far enough that every frame it serves still sees its own horizon.
+            let longer = Options {
+                horizon_cap: options.horizon_cap + REPASS_FRAMES,
+                ..*options
+            };
+            let world = FlappySim::new(&self.observer, obs, &longer);
+            self.survival = world
+                .survival_grid(self.observer.model(), REPASS_FRAMES + 1)
+                .map(|grid| SurvivalPass {
+                    frame: self.frame,
+                    newest_x,
+                    grid,
+                });
+        }
+        let Some(pass) = &self.survival else {
+            return;
+        };
+        let step = (self.frame - pass.frame) as usize;
+        let velocity = self.observer.velocity();
+        if let Some(chances) = pass.grid.chances(step, obs.bird.y, velocity) {
+            let chosen = decision.action.min(1);
+            let other = 1 - chosen;
+            if chances[chosen] + SURVIVAL_MARGIN < chances[other] {
+                decision.action = other;
+                decision.overruled = true;
+                // What the next decision carries must begin with what is done now.
+                decision.kept = decision
+                    .best_by_first
+                    .get(other)
+                    .filter(|p| !p.is_empty())
+                    .cloned()
+                    .into_iter()
+                    .take(options.carry)
+                    .collect();
+            }
+            decision.chances = chances.to_vec();
+        }
+        decision.elapsed_ns += start.elapsed().as_nanos() as u64;
+    }
 }
 
 impl Agent for PbAgent {
@@ -164,6 +234,7 @@ impl Agent for PbAgent {
         self.frame = 0;
         self.last_action = None;
         self.carried.clear();
+        self.survival = None;
         self.stats = AgentStats::default();
         self.observer.new_game(first);
     }
@@ -187,7 +258,7 @@ impl Agent for PbAgent {
             .then(|| sim.noisy_twin(&self.observer))
             .flatten();
         let seed = splitmix64(self.seed ^ splitmix64(self.frame));
-        let decision = if self.record_plans > 0 {
+        let mut decision = if self.record_plans > 0 {
             let recorder = Recorder::new(&sim, self.record_plans, |s| s.y);
             let noisy = noisy.as_ref().map(|n| Recorder::new(n, 0, |s| s.y));
             let d = decide_checked(
@@ -212,6 +283,9 @@ impl Agent for PbAgent {
                 &self.carried,
             )
         };
+        if options.survival_grid {
+            self.check_survival(obs, &options, &mut decision);
+        }
         self.stats.decisions += 1;
         self.stats.decision_ns += decision.elapsed_ns;
         self.stats.prior_ns += prior_ns;

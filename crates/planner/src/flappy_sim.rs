@@ -22,6 +22,7 @@
 //! the other action does not, the pilot takes the other.
 
 use crate::sampling::{FastRng, gaussian, uniform};
+use crate::survival::{NoisyDynamics, SurvivalGrid};
 use crate::viable::{MeanDynamics, Viability};
 use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};
 use flappy::{Observation, splitmix64};
@@ -220,12 +221,32 @@ fn aims(bands: &[Band], beyond: (f64, f64), flap: &FlapCourse, window: usize) ->
     out
 }
 
+/// Where a margin table's mean course starts and what stops its velocity, for a spread that
+/// the fitted terminal speed erases ([`Options::terminal_spread`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Terminal {
+    /// The course's velocity at its index 0: the flap's (a flap that sets it), or the bird's now.
+    v0: f64,
+    /// The fitted fastest fall (px/frame).
+    max_fall: f64,
+}
+
 /// The spread (sd, px) of the bird's height t = 0, 1, … n−1 frames after the last flap: the noise the fit
 /// measured (the flap's spread carried for t frames, gravity's random walk integrated twice)
 /// plus what the fit is unsure of (the standard error of each mean, which shifts every frame
 /// alike: a velocity offset for the flap, an acceleration for gravity), so a model fitted from
 /// few frames plans with more room and one fitted from many with its noise alone.
-fn height_spreads(model: &FittedModel, n: usize, flapped: bool) -> impl Iterator<Item = f64> {
+///
+/// With `terminal`, the spread follows the mean course from its start velocity: a frame
+/// whose velocity the terminal speed caps erases the velocity's deviation from the mean, so a
+/// bird falling at its terminal speed keeps the height spread it has, where the closed form
+/// would grow it as t³ for ever.
+fn height_spreads(
+    model: &FittedModel,
+    n: usize,
+    flapped: bool,
+    terminal: Option<Terminal>,
+) -> Vec<f64> {
     // The bounded sds once per decision, not once per frame of the horizon.
     let known = |e: &Estimate, sd: f64| {
         if e.n == 0 {
@@ -242,15 +263,80 @@ fn height_spreads(model: &FittedModel, n: usize, flapped: bool) -> impl Iterator
     let flap_sd = if flapped { flap_sd } else { 0.0 };
     let flap_se = known(&model.flap.gamma, flap_sd);
     let gravity_se = known(&model.idle.gamma, gravity_sd);
-    (0..n).map(move |i| {
-        let t = i as f64;
-        let flap = flap_sd * t;
-        let gravity = gravity_sd * (t * t * t / 3.0).sqrt();
-        let flap_mean = flap_se * t;
-        let gravity_mean = gravity_se * t * (t + 1.0) / 2.0;
-        (flap * flap + gravity * gravity + flap_mean * flap_mean + gravity_mean * gravity_mean)
-            .sqrt()
-    })
+    if let Some(terminal) = terminal {
+        return capped_fall_spreads(
+            model.idle.gamma.mean,
+            terminal,
+            flapped.then(|| flap_sd.hypot(flap_se)),
+            gravity_sd,
+            gravity_se,
+            n,
+        );
+    }
+    (0..n)
+        .map(move |i| {
+            let t = i as f64;
+            let flap = flap_sd * t;
+            let gravity = gravity_sd * (t * t * t / 3.0).sqrt();
+            let flap_mean = flap_se * t;
+            let gravity_mean = gravity_se * t * (t + 1.0) / 2.0;
+            (flap * flap + gravity * gravity + flap_mean * flap_mean + gravity_mean * gravity_mean)
+                .sqrt()
+        })
+        .collect()
+}
+
+/// The height sds of a course that starts at `terminal.v0`, with a flap whose velocity has
+/// the sd `flap_sd`, or (`None`) from a velocity seen now, and then idles n−1 frames under gravity N(`gravity`, `gravity_sd`²),
+/// whose mean is itself unsure by `gravity_se` (one offset shared by every frame), with its
+/// velocity capped at `terminal.max_fall`. The height, the velocity and gravity's offset are
+/// carried as a Gaussian; a capped frame is linearised by Stein's lemma: the new velocity's
+/// deviation is the uncapped one's times the chance that it stays below the cap, so the cap
+/// erases a deviation where the mean course falls at its cap and leaves one far below it.
+fn capped_fall_spreads(
+    gravity: f64,
+    terminal: Terminal,
+    flap_sd: Option<f64>,
+    gravity_sd: f64,
+    gravity_se: f64,
+    n: usize,
+) -> Vec<f64> {
+    let var_g = gravity_se * gravity_se;
+    let v0_sd = flap_sd.unwrap_or(0.0);
+    let (mut mean_v, mut var_v) = (terminal.v0, v0_sd * v0_sd);
+    // The height's deviation is 0 at index 0; a flap's velocity moves it at index 1.
+    let (mut var_y, mut cov_yv, mut cov_yg, mut cov_vg) = (0.0, 0.0, 0.0, 0.0);
+    let mut out = Vec::with_capacity(n);
+    out.push(0.0);
+    let mut first = flap_sd.is_some();
+    while out.len() < n {
+        if first {
+            // The flap's frame: its velocity, then the move.
+            first = false;
+        } else {
+            let mean_x = mean_v + gravity;
+            let var_x = var_v + var_g + 2.0 * cov_vg + gravity_sd * gravity_sd;
+            let sd_x = var_x.max(0.0).sqrt();
+            let below_cap = if sd_x > 0.0 {
+                physics::normal_cdf((terminal.max_fall - mean_x) / sd_x)
+            } else if mean_x < terminal.max_fall {
+                1.0
+            } else {
+                0.0
+            };
+            mean_v = mean_x.min(terminal.max_fall);
+            let new_cov_yv = below_cap * (cov_yv + cov_yg);
+            cov_vg = below_cap * (cov_vg + var_g);
+            var_v = below_cap * below_cap * var_x;
+            cov_yv = new_cov_yv;
+        }
+        // y ← y + v.
+        var_y += 2.0 * cov_yv + var_v;
+        cov_yv += var_v;
+        cov_yg += cov_vg;
+        out.push(var_y.max(0.0).sqrt());
+    }
+    out
 }
 
 /// The noise's sd as large as its samples allow: the 99% upper bound of σ from the sample sd
@@ -286,9 +372,15 @@ fn chi2_lower_quantile_01(k: f64) -> f64 {
 /// The clearance margin for a bird that last flapped `i` frames ago (index i): z ·
 /// spread(i), at most a quarter of the room in a gap. The plan re-decides every frame and a
 /// flap is its correction, so what it cannot correct is the spread since its last flap.
-fn clearance_margins(model: &FittedModel, z: f64, n: usize, flapped: bool) -> Vec<f64> {
+fn clearance_margins(
+    model: &FittedModel,
+    z: f64,
+    n: usize,
+    flapped: bool,
+    terminal: Option<Terminal>,
+) -> Vec<f64> {
     let room = (model.gap_size - model.bird_size.1).max(0.0);
-    uncapped_margins(model, z, n, flapped)
+    uncapped_margins(model, z, n, flapped, terminal)
         .into_iter()
         .map(|m| m.min(room / 4.0))
         .collect()
@@ -305,12 +397,19 @@ fn noise_measured(model: &FittedModel) -> bool {
 
 /// z · spread(i) for i = 0 … n−1, without the cap of [`clearance_margins`] (zeros while the
 /// noise is not measured).
-fn uncapped_margins(model: &FittedModel, z: f64, n: usize, flapped: bool) -> Vec<f64> {
+fn uncapped_margins(
+    model: &FittedModel,
+    z: f64,
+    n: usize,
+    flapped: bool,
+    terminal: Option<Terminal>,
+) -> Vec<f64> {
     if z <= 0.0 || !noise_measured(model) {
         // Defaults have made-up spreads: no margin until the noise is measured.
         return vec![0.0; n];
     }
-    height_spreads(model, n, flapped)
+    height_spreads(model, n, flapped, terminal)
+        .into_iter()
         .map(|spread| z * spread)
         .collect()
 }
@@ -334,6 +433,27 @@ fn margin_layout(split: bool, table: impl Fn(bool) -> Vec<f64>) -> (Vec<f64>, us
     (margins, flapped_len)
 }
 
+/// Per step, the heights of the bird's top edge that do not collide, with imagined pipes as
+/// the span of the gaps seen: what the backward passes step through.
+fn land(bands: &[Band], gap_support: &[f64], gap_span: f64) -> Vec<(f64, f64)> {
+    let lowest = gap_support.iter().copied().fold(f64::INFINITY, f64::min);
+    let highest = gap_support
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    bands
+        .iter()
+        .map(|b| {
+            let (mut lo, mut hi) = (b.lo, b.hi);
+            if b.unseen >= 0 && !gap_support.is_empty() {
+                lo = lo.max(lowest);
+                hi = hi.min(highest + gap_span);
+            }
+            (lo, hi)
+        })
+        .collect()
+}
+
 impl FlappySim {
     /// The world seen in `obs`, with the bird as `observer` last saw it, as its fitted model
     /// predicts it for the next `opts.horizon_cap` frames, imagining impulses and clearance
@@ -347,9 +467,21 @@ impl FlappySim {
         let split = opts.margin_from_first_flap
             && opts.impulses == Impulses::Mean
             && model.flap.kind != EffectKind::Path;
+        // The table's course starts where its start is known: after a flap that sets the
+        // velocity, or now (a split table's unflapped courses); one table for every course
+        // follows none.
+        let terminal = |flapped: bool| {
+            let max_fall = model.max_fall.filter(|_| opts.terminal_spread)?;
+            let v0 = if flapped {
+                (split && model.flap.kind == EffectKind::Set).then_some(model.flap.gamma.mean)?
+            } else {
+                velocity
+            };
+            Some(Terminal { v0, max_fall })
+        };
         let (margins, unflapped_start) = match opts.impulses {
             Impulses::Mean => margin_layout(split, |flapped| {
-                clearance_margins(model, opts.clearance, n, flapped)
+                clearance_margins(model, opts.clearance, n, flapped, terminal(flapped))
             }),
             Impulses::Sampled => (vec![0.0; n], 0),
         };
@@ -360,7 +492,7 @@ impl FlappySim {
         };
         let uncapped = if opts.soft_cap && opts.impulses == Impulses::Mean {
             margin_layout(split, |flapped| {
-                uncapped_margins(model, opts.clearance, n, flapped)
+                uncapped_margins(model, opts.clearance, n, flapped, terminal(flapped))
             })
             .0
         } else {
@@ -450,18 +582,7 @@ impl FlappySim {
         let viable =
             (aims.is_some() && wants_pass && !noisy && model.flap.kind != EffectKind::Path)
                 .then(|| {
-                    // Imagined pipes as the span of the gaps seen.
-                    let land: Vec<(f64, f64)> = bands
-                        .iter()
-                        .map(|b| {
-                            let (mut lo, mut hi) = (b.lo, b.hi);
-                            if b.unseen >= 0 && !gap_support.is_empty() {
-                                lo = lo.max(lowest);
-                                hi = hi.min(highest + gap_span);
-                            }
-                            (lo, hi)
-                        })
-                        .collect();
+                    let land = land(&bands, &gap_support, gap_span);
                     let dynamics = MeanDynamics {
                         gravity: model.idle.gamma.mean,
                         max_fall,
@@ -545,6 +666,30 @@ impl FlappySim {
     /// Longest horizon this world was prepared for.
     pub fn horizon_cap(&self) -> usize {
         self.bands.len() - 1
+    }
+
+    /// The survival pass ([`crate::survival`]) over this world's horizon under `model`'s
+    /// noise (each sd as large as its samples allow, as the margins take it), keeping the
+    /// values of its first `kept` + 1 steps; `None` where the flap is a path, impulses are
+    /// drawn per step, or the fit has measured no noise.
+    pub fn survival_grid(&self, model: &FittedModel, kept: usize) -> Option<SurvivalGrid> {
+        let gravity_sd = cautious_std(&model.idle.gamma);
+        let flap_sd = cautious_std(&model.flap.gamma);
+        let noisy = gravity_sd > 0.0 || flap_sd > 0.0;
+        if !self.exact_impulses || !noise_measured(model) || !noisy {
+            return None;
+        }
+        let dynamics = NoisyDynamics {
+            gravity: self.idle_mean,
+            gravity_sd,
+            max_fall: self.max_fall,
+            flap: self.flap_mean,
+            flap_sd,
+            flap_sets: self.flap_sets,
+            ceiling_clamp: self.ceiling_clamp,
+        };
+        let land = land(&self.bands, &self.gap_support, self.gap_span);
+        Some(SurvivalGrid::new(&land, dynamics, kept))
     }
 
     /// The clearance margin (px) kept from obstacles above a bird that last flapped `frames`
@@ -813,6 +958,118 @@ mod tests {
     }
 
     #[test]
+    fn with_no_cap_in_reach_the_propagated_spread_is_the_exact_sum() {
+        let model = noisy_model(50);
+        let (flap_sd, g_sd) = (
+            cautious_std(&model.flap.gamma),
+            cautious_std(&model.idle.gamma),
+        );
+        let (flap_se, g_se) = (flap_sd / 50f64.sqrt(), g_sd / 50f64.sqrt());
+        let far = |v0| Some(Terminal { v0, max_fall: 1e9 });
+        let flapped = height_spreads(&model, 40, true, far(-9.0));
+        let unflapped = height_spreads(&model, 40, false, far(3.0));
+        for t in 0..40 {
+            let t_ = t as f64;
+            // After a flap: t moves at the flap's velocity, gravity's draws k = 1 … t−1 each
+            // carried for t − k moves, its mean's offset for t(t−1)/2.
+            let var = t_ * t_ * (flap_sd * flap_sd + flap_se * flap_se)
+                + g_sd * g_sd * (t_ - 1.0) * t_ * (2.0 * t_ - 1.0) / 6.0
+                + (g_se * t_ * (t_ - 1.0) / 2.0).powi(2);
+            let var = if t == 0 { 0.0 } else { var };
+            assert!((flapped[t] - var.sqrt()).abs() < 1e-9, "flapped {t}");
+            // From now: each of the t moves follows a draw of gravity.
+            let var = g_sd * g_sd * t_ * (t_ + 1.0) * (2.0 * t_ + 1.0) / 6.0
+                + (g_se * t_ * (t_ + 1.0) / 2.0).powi(2);
+            assert!((unflapped[t] - var.sqrt()).abs() < 1e-9, "unflapped {t}");
+        }
+    }
+
+    #[test]
+    fn a_bird_at_its_terminal_speed_keeps_the_spread_it_has() {
+        let model = noisy_model(50);
+        // Falling at the cap already: gravity's draw (1 ± 0.1) cannot take it below.
+        let at_cap = height_spreads(
+            &model,
+            40,
+            false,
+            Some(Terminal {
+                v0: 10.0,
+                max_fall: 10.0,
+            }),
+        );
+        assert!(at_cap.iter().all(|s| *s < 1e-9), "{at_cap:?}");
+        // After a flap of −9 the mean course reaches 10 at frame 20: the spread grows until
+        // about then and holds after, where the closed form grows on.
+        let capped = height_spreads(
+            &model,
+            60,
+            true,
+            Some(Terminal {
+                v0: -9.0,
+                max_fall: 10.0,
+            }),
+        );
+        let open = height_spreads(&model, 60, true, None);
+        assert!(
+            capped[15] > 0.9 * open[15],
+            "{} vs {}",
+            capped[15],
+            open[15]
+        );
+        assert!((capped[59] - capped[30]).abs() < 1e-6 * capped[30]);
+        assert!(capped[30] < capped[20] * 1.2 && capped[30] < 0.6 * open[30]);
+        assert!(
+            capped.windows(2).all(|w| w[1] >= w[0] - 1e-12),
+            "never shrinks"
+        );
+    }
+
+    #[test]
+    fn a_bird_seen_falling_at_its_terminal_speed_plans_an_idle_course_without_spread() {
+        let rules = flappy::Rules {
+            gravity_noise_std: 0.1,
+            ..flappy::Preset::Dqn.rules()
+        };
+        // Hovering, then a dive until the fit has seen the fall capped.
+        let mut env = flappy::Env::new(rules, flappy::Limits::default());
+        let (mut obs, _) = env.reset(3);
+        let mut observer = Observer::new();
+        observer.new_game(&obs);
+        for frame in 0..200 {
+            let a = if frame < 60 {
+                flappy::agents::hover(&obs)
+            } else {
+                flappy::Action::Idle
+            };
+            obs = env.step(a).obs;
+            observer.observe(a.index(), &obs);
+            if frame > 60 && observer.model().max_fall.is_some() {
+                break;
+            }
+        }
+        assert!(observer.model().max_fall.is_some(), "the cap is fitted");
+        assert!(observer.velocity() > 9.5, "{}", observer.velocity());
+        let on_opts = Options {
+            terminal_spread: true,
+            ..Options::improved()
+        };
+        let on = FlappySim::new(&observer, &obs, &on_opts);
+        let off = FlappySim::new(&observer, &obs, &Options::improved());
+        let unflapped = |sim: &FlappySim, k: usize| sim.margins[sim.unflapped_start + k];
+        assert!(unflapped(&off, 15) > 5.0, "{}", unflapped(&off, 15));
+        for k in 0..40 {
+            assert!(unflapped(&on, k) < 0.5, "{k}: {}", unflapped(&on, k));
+        }
+        // After a flap the course climbs first: the spread grows much as before until near the
+        // cap (the closed form also counts a gravity draw in the flap's frame, which the
+        // propagation does not: a few frames in, that is within a quarter).
+        for k in 5..12 {
+            let (a, b) = (on.margin(k), off.margin(k));
+            assert!((a - b).abs() <= 0.25 * b, "{k}: {a} vs {b}");
+        }
+    }
+
+    #[test]
     fn a_course_that_has_not_flapped_carries_only_gravity_s_spread() {
         // A noisy flap and exact gravity: idling's course is known, a flap's is not.
         let rules = flappy::Rules {
@@ -912,7 +1169,7 @@ mod tests {
 
     #[test]
     fn a_fit_from_few_frames_plans_with_more_room() {
-        let margin = |n| clearance_margins(&noisy_model(n), 2.0, 21, true)[10];
+        let margin = |n| clearance_margins(&noisy_model(n), 2.0, 21, true, None)[10];
         // Noise alone at t = 10: sqrt((0.3·10)² + 0.1²·10³/3) = 3.512, times z = 2.
         let noise_only = 2.0 * (9.0f64 + 1000.0 / 300.0).sqrt();
         assert!((margin(usize::MAX / 2) - noise_only).abs() < 1e-6);
@@ -927,7 +1184,7 @@ mod tests {
         let mut exact = noisy_model(3);
         exact.flap.gamma.std = 0.0;
         exact.idle.gamma.std = 0.0;
-        assert_eq!(clearance_margins(&exact, 2.0, 21, true)[10], 0.0);
+        assert_eq!(clearance_margins(&exact, 2.0, 21, true, None)[10], 0.0);
     }
 
     #[test]

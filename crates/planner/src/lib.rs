@@ -34,12 +34,13 @@ mod plan;
 pub mod record;
 pub mod sampling;
 mod search;
+pub mod survival;
 mod tally;
 mod viable;
 
 pub use options::{
     AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, MAX_WORLD_HORIZON, Mode,
-    NOISE_CHECKED_PLANS, Options, UnseenPipes,
+    NOISE_CHECKED_PLANS, Options, SURVIVAL_MARGIN, UnseenPipes,
 };
 pub use tally::argmax;
 
@@ -127,6 +128,13 @@ pub struct Decision {
     /// plans survived (empty where the check did not run).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub noisy_by_first: Vec<u64>,
+    /// Per first action, its chance to survive the horizon under the fitted noise, from the
+    /// survival pass ([`Options::survival_grid`]; empty where it did not run).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub chances: Vec<f64>,
+    /// True if the survival pass overruled the sampled choice.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub overruled: bool,
     /// True if no plan survived (the fallback chose, except under the quantile rule).
     pub fell_back: bool,
     /// Simulated plan-steps (for throughput figures).

@@ -201,7 +201,29 @@ pub struct Options {
     /// read as false, the planner they were saved from.
     #[serde(default)]
     pub margin_from_first_flap: bool,
+    /// A margin's height spread follows the mean course where its start is known (after a
+    /// flap that sets the velocity, or, with [`Options::margin_from_first_flap`], from now)
+    /// and stops growing where the fitted terminal speed caps the fall: a capped velocity has
+    /// no deviation left, so a bird falling at its terminal speed keeps the spread it has.
+    /// false = the spread grows with the frames since the flap (or now) as if nothing capped
+    /// the fall. Only worlds with clearance margins and a fitted terminal speed are changed.
+    /// Options saved before it existed read as false, the planner they were saved from.
+    #[serde(default)]
+    pub terminal_spread: bool,
+    /// A backward pass over a grid of heights and velocities ([`crate::survival`]) gives
+    /// each first action's chance to survive the horizon under the fitted noise, playing its
+    /// best from then on; where the sampled choice's chance is more than
+    /// [`SURVIVAL_MARGIN`] below the other action's, the other is taken. false = the
+    /// sampled choice stands. Only worlds with fitted noise and a flap that sets or adds a
+    /// velocity are changed. Options saved before it existed read as false.
+    #[serde(default)]
+    pub survival_grid: bool,
 }
+
+/// How much more likely the other first action must be to survive, by the survival pass, to
+/// overrule the sampled choice ([`Options::survival_grid`]): the grid's interpolation moves
+/// chances by about a percent, so smaller differences are not told apart.
+pub const SURVIVAL_MARGIN: f64 = 0.05;
 
 /// Best plans per first action that [`Options::noise_draws`] flies again.
 pub const NOISE_CHECKED_PLANS: usize = 4;
@@ -237,6 +259,8 @@ impl Options {
             checked_correction: false,
             noise_draws: 0,
             margin_from_first_flap: false,
+            terminal_spread: false,
+            survival_grid: false,
         }
     }
 

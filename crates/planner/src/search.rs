@@ -483,6 +483,8 @@ impl<'a, S: Simulator> Search<'a, S> {
                 .noisy_survivors
                 .map_or_else(Vec::new, |n| n[..self.k].to_vec()),
             best_by_first,
+            chances: Vec::new(),
+            overruled: false,
             fell_back,
             plan_steps: t.plan_steps,
             elapsed_ns: start.elapsed().as_nanos() as u64,

@@ -1202,3 +1202,71 @@ fn the_noise_check_prefers_the_first_action_whose_plans_the_noise_spares() {
     let again = planner::decide_checked(&mean, Some(&noisy), &[1.0; 2], budget, &opts(32), 7, &[]);
     assert_eq!(strip_time(again), strip_time(checked));
 }
+
+/// Every decision of a PB-Uniform game under `opts` (N = 64) on `rules`, seed 7, to 5 pipes.
+fn decisions_of(rules: &Rules, opts: Options) -> Vec<Decision> {
+    use std::sync::{Arc, Mutex};
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let sink = Arc::clone(&log);
+    let mut pb = PbAgent::new(
+        "pb-uniform",
+        Box::new(UniformPrior { alpha0: 1.0 }),
+        opts,
+        Budget::Samples(64),
+    )
+    .with_sink(Box::new(move |d: &Decision, _| {
+        sink.lock().unwrap().push(d.clone())
+    }));
+    let limits = Limits {
+        max_score: Some(5),
+        max_frames: Some(700),
+    };
+    play_game(&mut pb, rules, limits, 7, |_, _, _| {});
+    let decisions = log.lock().unwrap().clone();
+    decisions
+}
+
+#[test]
+fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
+    let with = Options {
+        survival_grid: true,
+        ..Options::improved()
+    };
+    let noisy = Rules {
+        gravity_noise_std: 0.1,
+        ..Preset::Dqn.rules()
+    };
+    let judged = decisions_of(&noisy, with);
+    let with_chances: Vec<&Decision> = judged.iter().filter(|d| !d.chances.is_empty()).collect();
+    // Once the fit has measured gravity's noise, every decision is judged.
+    assert!(
+        with_chances.len() * 10 > judged.len() * 8,
+        "{} of {}",
+        with_chances.len(),
+        judged.len()
+    );
+    for d in &with_chances {
+        assert!(
+            d.chances.iter().all(|c| (-1e-6..=1.0 + 1e-6).contains(c)),
+            "{:?}",
+            d.chances
+        );
+        // The action taken is never clearly less likely to survive than the other.
+        assert!(d.chances[d.action] + planner::SURVIVAL_MARGIN >= d.chances[1 - d.action]);
+        // What the next decision carries begins with what was done.
+        assert!(
+            d.kept.iter().all(|p| usize::from(p[0]) == d.action),
+            "{d:?}"
+        );
+    }
+    // The same seed plays the same game.
+    let again = decisions_of(&noisy, with);
+    let actions = |ds: &[Decision]| ds.iter().map(|d| d.action).collect::<Vec<_>>();
+    assert_eq!(actions(&judged), actions(&again));
+    // A fit without noise has nothing to judge: the game is the default's, frame for frame.
+    let exact = Preset::Dqn.rules();
+    let plain = decisions_of(&exact, Options::improved());
+    let passed = decisions_of(&exact, with);
+    assert_eq!(actions(&plain), actions(&passed));
+    assert!(passed.iter().all(|d| d.chances.is_empty() && !d.overruled));
+}

@@ -118,6 +118,15 @@ pub(crate) struct AgentArgs {
     /// it, gravity's spread alone, since the velocity now is seen (true/false).
     #[arg(long)]
     pub margin_from_first_flap: Option<bool>,
+    /// Override: a margin's height spread stops growing where the fitted terminal speed caps
+    /// the fall (true/false).
+    #[arg(long)]
+    pub terminal_spread: Option<bool>,
+    /// Override: a backward pass over a grid of heights and velocities gives each first
+    /// action's chance to survive under the fitted noise, and overrules the sampled choice
+    /// where the other action's is clearly higher (true/false).
+    #[arg(long)]
+    pub survival_grid: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -181,6 +190,8 @@ impl AgentArgs {
         o.margin_from_first_flap = self
             .margin_from_first_flap
             .unwrap_or(o.margin_from_first_flap);
+        o.terminal_spread = self.terminal_spread.unwrap_or(o.terminal_spread);
+        o.survival_grid = self.survival_grid.unwrap_or(o.survival_grid);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!("--pilot must be a fraction in [0, 1], got {f}");
@@ -340,6 +351,8 @@ impl AgentArgs {
             checked_correction: None,
             noise_draws: None,
             margin_from_first_flap: None,
+            terminal_spread: None,
+            survival_grid: None,
             round: None,
             parallel_samples: false,
         }

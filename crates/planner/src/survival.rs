@@ -1,0 +1,388 @@
+//! Each first action's chance to survive under the fitted noise: a backward pass over a grid
+//! of heights and velocities ([`Options::survival_grid`](crate::Options::survival_grid)).
+//!
+//! Clearance margins judge a course as clear or close, which is blind to how likely a narrow
+//! way is to stay open. Traced losses on noisy gravity show it: a flap whose apex keeps 6 px
+//! from a pipe (3.5σ of the true spread) is judged close, while idling, judged clear, leads
+//! to a drop that a player who re-decides every frame passes with ~85% chance; or two first
+//! actions are both clear and the survivor count picks the one with the smaller chance. The
+//! pass computes, for every step t of the horizon, height y and velocity v, the chance that
+//! a bird there survives to the horizon when it plays its best from then on, with gravity's
+//! and the flap's noise drawn every frame (a three-point Gauss–Hermite rule) and its
+//! velocity capped at the fitted terminal speed. Values between grid points are
+//! interpolated bilinearly, so the chances carry an error of about a percent.
+//!
+//! Pipes move the same whatever the bird does, so one pass serves the decisions of many
+//! frames: the agent runs it again when a pipe appears or after [`REPASS_FRAMES`], and keeps
+//! the first frames' values only.
+
+/// Grid step in height (px).
+const DY: f64 = 0.5;
+/// Grid step in velocity (px/frame).
+const DV: f64 = 0.2;
+/// Velocities below the flap's (less a few of its sds) or above the terminal speed are
+/// clamped to the grid's edge rows; this much room is added beyond them (px/frame).
+const V_PAD: f64 = 1.0;
+/// Height above the highest obstacle edge the grid reaches where the top of the screen does
+/// not clamp the bird (px).
+const Y_PAD: f64 = 60.0;
+
+/// Frames one pass serves at most: the agent runs a new pass after this many frames.
+pub const REPASS_FRAMES: usize = 40;
+
+/// Three-point Gauss–Hermite rule for a standard normal: (node, weight).
+const NODES: [(f64, f32); 3] = [
+    (-1.732_050_807_568_877_2, 1.0 / 6.0),
+    (0.0, 2.0 / 3.0),
+    (1.732_050_807_568_877_2, 1.0 / 6.0),
+];
+
+/// The rule for a Gaussian of sd `sd`: one node where there is no noise.
+fn nodes(sd: f64) -> &'static [(f64, f32)] {
+    if sd > 0.0 { &NODES } else { &[(0.0, 1.0)] }
+}
+
+/// What the pass steps: the fitted model's means and noise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NoisyDynamics {
+    /// Gravity's mean (px/frame²).
+    pub gravity: f64,
+    /// Gravity's sd per frame.
+    pub gravity_sd: f64,
+    /// The fastest fall (px/frame).
+    pub max_fall: f64,
+    /// The flap's mean impulse.
+    pub flap: f64,
+    /// The flap's sd.
+    pub flap_sd: f64,
+    /// Whether the flap sets the velocity (else it adds to it).
+    pub flap_sets: bool,
+    /// Whether the top of the screen holds the bird at y = 0.
+    pub ceiling_clamp: bool,
+}
+
+/// The chances of one pass, for its first steps.
+#[derive(Clone, Debug)]
+pub struct SurvivalGrid {
+    dynamics: NoisyDynamics,
+    y_min: f64,
+    ny: usize,
+    v_min: f64,
+    nv: usize,
+    /// `values[t][iv * ny + iy]`: the chance that a bird at step t with height
+    /// `y_min + iy·DY` and velocity `v_min + iv·DV` survives to the horizon.
+    values: Vec<Vec<f32>>,
+}
+
+impl SurvivalGrid {
+    /// The pass over `land` (per step t = 0 … h, the heights of the bird's top edge that do
+    /// not collide: `land[0]` is now), keeping the values of steps 0 … `kept`.
+    pub fn new(land: &[(f64, f64)], dynamics: NoisyDynamics, kept: usize) -> SurvivalGrid {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        let lowest_edge = land.iter().filter_map(|b| finite(b.0)).fold(0.0, f64::min);
+        let y_min = if dynamics.ceiling_clamp {
+            0.0
+        } else {
+            lowest_edge - Y_PAD
+        };
+        let y_max = land
+            .iter()
+            .filter_map(|b| finite(b.1))
+            .fold(y_min + DY, f64::max);
+        let ny = ((y_max - y_min) / DY).ceil() as usize + 2;
+        let fastest_rise = dynamics.flap.min(0.0) - 4.0 * dynamics.flap_sd;
+        let v_min = fastest_rise - V_PAD;
+        let nv = ((dynamics.max_fall + V_PAD - v_min) / DV).ceil() as usize + 2;
+        let mut grid = SurvivalGrid {
+            dynamics,
+            y_min,
+            ny,
+            v_min,
+            nv,
+            values: Vec::new(),
+        };
+        grid.pass(land, kept);
+        grid
+    }
+
+    fn height(&self, iy: usize) -> f64 {
+        self.y_min + iy as f64 * DY
+    }
+
+    /// Every step's values from the horizon back to now; steps up to `kept` are kept.
+    fn pass(&mut self, land: &[(f64, f64)], kept: usize) {
+        let (ny, nv) = (self.ny, self.nv);
+        let Some(&(lo, hi)) = land.last() else {
+            return;
+        };
+        let mut next = vec![0f32; ny * nv];
+        for iv in 0..nv {
+            for iy in 0..ny {
+                let y = self.height(iy);
+                next[iv * ny + iy] = f32::from(lo <= y && y <= hi);
+            }
+        }
+        let mut cur = vec![0f32; ny * nv];
+        let mut flap_row = vec![0f32; ny];
+        let mut row = vec![0f32; ny];
+        let mut flap_add = vec![0f32; ny];
+        let mut mixed = Vec::with_capacity(ny + 1);
+        let mut stored: Vec<Vec<f32>> = Vec::new();
+        let d = self.dynamics;
+        for t in (0..land.len() - 1).rev() {
+            let (lo, hi) = land[t];
+            // The rows alive at t: heights inside the band (the rest is a crash: 0).
+            let first = ((lo - self.y_min) / DY).ceil().max(0.0) as usize;
+            let last = if hi.is_finite() {
+                (((hi - self.y_min) / DY).floor() as isize).min(ny as isize - 1)
+            } else {
+                ny as isize - 1
+            };
+            cur.fill(0.0);
+            if (first as isize) <= last {
+                let last = last as usize;
+                if d.flap_sets {
+                    // A set flap leaves the same velocity whatever the bird's: one row.
+                    flap_row.fill(0.0);
+                    for &(z, w) in nodes(d.flap_sd) {
+                        let v = d.flap + d.flap_sd * z;
+                        self.accumulate(&next, v, w, first, last, &mut flap_row, &mut mixed);
+                    }
+                }
+                for iv in 0..nv {
+                    let v = self.v_min + iv as f64 * DV;
+                    row.fill(0.0);
+                    for &(z, w) in nodes(d.gravity_sd) {
+                        let idle = (v + d.gravity + d.gravity_sd * z).min(d.max_fall);
+                        self.accumulate(&next, idle, w, first, last, &mut row, &mut mixed);
+                    }
+                    let flap = if d.flap_sets {
+                        &flap_row
+                    } else {
+                        flap_add.fill(0.0);
+                        for &(z, w) in nodes(d.flap_sd) {
+                            let v = v + d.flap + d.flap_sd * z;
+                            self.accumulate(&next, v, w, first, last, &mut flap_add, &mut mixed);
+                        }
+                        &flap_add
+                    };
+                    let out = &mut cur[iv * ny..(iv + 1) * ny];
+                    for iy in first..=last {
+                        out[iy] = row[iy].max(flap[iy]);
+                    }
+                }
+            }
+            if t <= kept {
+                stored.push(cur.clone());
+            }
+            std::mem::swap(&mut next, &mut cur);
+        }
+        stored.reverse();
+        self.values = stored;
+    }
+
+    /// Adds `w` × the value at step t+1 (`next`) of the bird that moves with velocity `v`
+    /// from each height of rows `first ..= last` into `out` (`mixed`: room for a row).
+    #[allow(clippy::too_many_arguments)]
+    fn accumulate(
+        &self,
+        next: &[f32],
+        v: f64,
+        w: f32,
+        first: usize,
+        last: usize,
+        out: &mut [f32],
+        mixed: &mut Vec<f32>,
+    ) {
+        let ny = self.ny;
+        let fv = ((v - self.v_min) / DV).clamp(0.0, (self.nv - 1) as f64 - 1e-9);
+        let jv = fv as usize;
+        let b = (fv - jv as f64) as f32;
+        let jv1 = (jv + 1).min(self.nv - 1);
+        let shift = v / DY;
+        let k = shift.floor();
+        let a = (shift - k) as f32;
+        let k = k as isize;
+        let (row0, row1) = (
+            &next[jv * ny..(jv + 1) * ny],
+            &next[jv1 * ny..(jv1 + 1) * ny],
+        );
+        let top = ny as isize - 1;
+        // Heights above the grid are held at its top row: the ceiling's clamp, or (where the
+        // sky is open) the grid's edge; below it, at its bottom row (a crash).
+        let at = |i: isize| i.clamp(0, top) as usize;
+        let blend = |o: &mut f32, i0: usize, i1: usize| {
+            let lower = row0[i0] + a * (row0[i1] - row0[i0]);
+            let upper = row1[i0] + a * (row1[i1] - row1[i0]);
+            *o += w * (lower + b * (upper - lower));
+        };
+        // Rows whose two neighbours lie inside the grid, as plain slices (no clamping, so the
+        // loop vectorises); the few rows either side clamp.
+        let inner_first = (first as isize).max(-k);
+        let inner_last = (last as isize).min(top - 1 - k);
+        for iy in first as isize..(inner_first.min(last as isize + 1)) {
+            blend(&mut out[iy as usize], at(iy + k), at(iy + k + 1));
+        }
+        if inner_first <= inner_last {
+            let (from, to) = (inner_first as usize, inner_last as usize);
+            let n = to - from + 1;
+            let src = (inner_first + k) as usize;
+            // First between the two velocities, then between the two heights.
+            mixed.clear();
+            mixed.extend(
+                row0[src..src + n + 1]
+                    .iter()
+                    .zip(&row1[src..src + n + 1])
+                    .map(|(x0, x1)| x0 + b * (x1 - x0)),
+            );
+            for ((o, x0), x1) in out[from..=to]
+                .iter_mut()
+                .zip(&mixed[..n])
+                .zip(&mixed[1..n + 1])
+            {
+                *o += w * (x0 + a * (x1 - x0));
+            }
+        }
+        for iy in (inner_last + 1).max(first as isize)..=last as isize {
+            blend(&mut out[iy as usize], at(iy + k), at(iy + k + 1));
+        }
+    }
+
+    /// The value at step t of a bird at height y with velocity v (bilinear).
+    fn value(&self, t: usize, y: f64, v: f64) -> f64 {
+        let grid = &self.values[t];
+        let fy = ((y - self.y_min) / DY).clamp(0.0, (self.ny - 1) as f64 - 1e-9);
+        let fv = ((v - self.v_min) / DV).clamp(0.0, (self.nv - 1) as f64 - 1e-9);
+        let (iy, iv) = (fy as usize, fv as usize);
+        let (a, b) = (fy - iy as f64, fv - iv as f64);
+        let (iy1, iv1) = ((iy + 1).min(self.ny - 1), (iv + 1).min(self.nv - 1));
+        let at = |iv: usize, iy: usize| f64::from(grid[iv * self.ny + iy]);
+        let lower = at(iv, iy) + a * (at(iv, iy1) - at(iv, iy));
+        let upper = at(iv1, iy) + a * (at(iv1, iy1) - at(iv1, iy));
+        lower + b * (upper - lower)
+    }
+
+    /// Steps whose values are kept (decisions at steps 0 … `steps() − 2` can be judged).
+    pub fn steps(&self) -> usize {
+        self.values.len()
+    }
+
+    /// The chance of each first action (idle, flap) for a bird at step `t` of this pass with
+    /// height `y` and velocity `v`; `None` past the kept steps.
+    pub fn chances(&self, t: usize, y: f64, v: f64) -> Option<[f64; 2]> {
+        if t + 1 >= self.values.len() {
+            return None;
+        }
+        let d = self.dynamics;
+        let move_to = |v: f64| {
+            let y = y + v;
+            if d.ceiling_clamp { y.max(0.0) } else { y }
+        };
+        let expect = |velocity: &dyn Fn(f64) -> f64, sd: f64| {
+            nodes(sd)
+                .iter()
+                .map(|&(z, w)| {
+                    let v = velocity(z);
+                    f64::from(w) * self.value(t + 1, move_to(v), v)
+                })
+                .sum()
+        };
+        let idle = expect(
+            &|z| (v + d.gravity + d.gravity_sd * z).min(d.max_fall),
+            d.gravity_sd,
+        );
+        let flap = expect(
+            &|z| {
+                let gamma = d.flap + d.flap_sd * z;
+                if d.flap_sets { gamma } else { v + gamma }
+            },
+            d.flap_sd,
+        );
+        Some([idle, flap])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dynamics(gravity_sd: f64) -> NoisyDynamics {
+        NoisyDynamics {
+            gravity: 1.0,
+            gravity_sd,
+            max_fall: 10.0,
+            flap: -9.0,
+            flap_sd: 0.0,
+            flap_sets: true,
+            ceiling_clamp: false,
+        }
+    }
+
+    #[test]
+    fn in_open_sky_both_actions_survive_and_above_the_ground_only_a_flap_does() {
+        let land = vec![(f64::NEG_INFINITY, 300.0); 40];
+        let grid = SurvivalGrid::new(&land, dynamics(0.1), 5);
+        let [idle, flap] = grid.chances(0, 100.0, 0.0).unwrap();
+        assert!(idle > 0.999 && flap > 0.999, "{idle} {flap}");
+        // 3 px above the ground at 10 px/frame: idling crashes at once.
+        let [idle, flap] = grid.chances(0, 297.0, 10.0).unwrap();
+        assert!(idle < 1e-6 && flap > 0.999, "{idle} {flap}");
+        assert!(grid.chances(5, 100.0, 0.0).is_none(), "past the kept steps");
+        assert!(grid.chances(4, 100.0, 0.0).is_some());
+    }
+
+    #[test]
+    fn an_idle_course_through_a_window_survives_with_the_gaussian_chance() {
+        // A bird at rest idles for 20 frames (a flap of −40 would rise into the band's top,
+        // 30 px above the mean course, which gravity's noise reaches with a chance of 1e-8)
+        // and must then be at most 1 sd of that noise below its mean course: Φ(1) = 0.841.
+        let steps = 20;
+        let sd = 0.1;
+        let mean = |t: usize| 100.0 + (t * (t + 1)) as f64 / 2.0;
+        let spread = sd * ((steps * (steps + 1) * (2 * steps + 1)) as f64 / 6.0).sqrt();
+        let land: Vec<(f64, f64)> = (0..=steps)
+            .map(|t| {
+                let hi = if t == steps {
+                    mean(t) + spread
+                } else {
+                    f64::INFINITY
+                };
+                (mean(t) - 30.0, hi)
+            })
+            .collect();
+        // No terminal speed in reach: the mean course above holds.
+        let free = |sd| NoisyDynamics {
+            max_fall: 30.0,
+            flap: -40.0,
+            ..dynamics(sd)
+        };
+        let grid = SurvivalGrid::new(&land, free(sd), 1);
+        let [idle, flap] = grid.chances(0, 100.0, 0.0).unwrap();
+        assert!(flap < 1e-6, "{flap}");
+        assert!((idle - 0.841).abs() < 0.03, "{idle}");
+        // The narrower the window, the smaller the chance; no noise, no doubt.
+        let exact = SurvivalGrid::new(&land, free(0.0), 1);
+        assert!(exact.chances(0, 100.0, 0.0).unwrap()[0] > 0.999);
+        let noisier = SurvivalGrid::new(&land, free(2.0 * sd), 1);
+        let wide = noisier.chances(0, 100.0, 0.0).unwrap()[0];
+        assert!((wide - 0.691).abs() < 0.03, "Φ(½): {wide}");
+    }
+
+    #[test]
+    fn a_ceiling_that_clamps_holds_the_bird_at_the_top() {
+        // A flap at the top: clamped at 0 the bird lives; with an open sky it rises into a
+        // band that ends 5 px above the screen's top.
+        let land = vec![(-5.0, 300.0); 30];
+        let clamped = SurvivalGrid::new(
+            &land,
+            NoisyDynamics {
+                ceiling_clamp: true,
+                ..dynamics(0.1)
+            },
+            2,
+        );
+        let open = SurvivalGrid::new(&land, dynamics(0.1), 2);
+        assert!(clamped.chances(0, 2.0, 0.0).unwrap()[1] > 0.999);
+        assert!(open.chances(0, 2.0, 0.0).unwrap()[1] < 1e-6);
+    }
+}
