@@ -857,6 +857,16 @@ pub fn mid_game_view() -> (Observer, Observation) {
     hovered(flappy::Preset::Dqn.rules(), 5, 60)
 }
 
+/// [`mid_game_view`]'s game with gravity's noise (σ = 0.1): a world the survival pass
+/// ([`FlappySim::survival_grid`]) judges, for `pbbot bench` to time it.
+pub fn noisy_mid_game_view() -> (Observer, Observation) {
+    let rules = flappy::Rules {
+        gravity_noise_std: 0.1,
+        ..flappy::Preset::Dqn.rules()
+    };
+    hovered(rules, 5, 60)
+}
+
 /// What the bird has seen after `frames` of hovering play in a game of `rules` seeded `seed`.
 fn hovered(rules: flappy::Rules, seed: u64, frames: usize) -> (Observer, Observation) {
     let mut env = flappy::Env::new(rules, flappy::Limits::default());
@@ -1022,6 +1032,28 @@ mod tests {
             capped.windows(2).all(|w| w[1] >= w[0] - 1e-12),
             "never shrinks"
         );
+    }
+
+    #[test]
+    fn the_survival_pass_runs_where_the_fit_has_measured_noise() {
+        let (observer, obs) = noisy_mid_game_view();
+        let sim = FlappySim::new(&observer, &obs, &Options::improved());
+        let grid = sim
+            .survival_grid(observer.model(), 3)
+            .expect("gravity's noise is measured");
+        assert_eq!(grid.steps(), 4);
+        let [idle, flap] = grid.chances(0, obs.bird.y, observer.velocity()).unwrap();
+        assert!(idle.max(flap) > 0.9, "hovering mid-screen: {idle} {flap}");
+        // No noise, no pass: the exact game, and impulses drawn per step.
+        let (exact, exact_obs) = mid_game_view();
+        let plain = FlappySim::new(&exact, &exact_obs, &Options::improved());
+        assert!(plain.survival_grid(exact.model(), 3).is_none());
+        let sampled = Options {
+            impulses: Impulses::Sampled,
+            ..Options::improved()
+        };
+        let drawn = FlappySim::new(&observer, &obs, &sampled);
+        assert!(drawn.survival_grid(observer.model(), 3).is_none());
     }
 
     #[test]

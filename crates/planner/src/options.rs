@@ -221,9 +221,12 @@ pub struct Options {
 }
 
 /// How much more likely the other first action must be to survive, by the survival pass, to
-/// overrule the sampled choice ([`Options::survival_grid`]): the grid's interpolation moves
-/// chances by about a percent, so smaller differences are not told apart.
-pub const SURVIVAL_MARGIN: f64 = 0.05;
+/// overrule the sampled choice ([`Options::survival_grid`]). Where both chances are equal (both
+/// 1 far from any pipe) the sampled choice stands. Small: overruling on the grid's error (about
+/// a percent) costs at most that error, while a real difference let through costs all of it,
+/// and a game meets thousands of such choices (at 0.05, a traced loss on noisy gravity idled
+/// where a flap was 4.3% likelier to survive, and crashed 36 frames later).
+pub const SURVIVAL_MARGIN: f64 = 0.01;
 
 /// Best plans per first action that [`Options::noise_draws`] flies again.
 pub const NOISE_CHECKED_PLANS: usize = 4;

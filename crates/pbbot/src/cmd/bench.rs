@@ -6,7 +6,8 @@ use crate::summary::median;
 use anyhow::{Result, bail};
 use flappy::render::{FRAME_LEN, render80};
 use flappy::{Action, Env, Limits, Preset};
-use planner::flappy_sim::{FlappySim, mid_game, mid_game_view};
+use planner::flappy_sim::{FlappySim, mid_game, mid_game_view, noisy_mid_game_view};
+use planner::survival::REPASS_FRAMES;
 use planner::{Budget, Options, decide};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -33,6 +34,9 @@ struct Report {
     world_builds_per_s_viability: f64,
     /// Plan-steps per second of the decision with the viability pass steering the pilot.
     rollout_steps_per_s_viability: f64,
+    /// Survival passes per second (`--survival-grid true`) over the mid-game world with
+    /// gravity's noise, one core; one pass serves up to 40 decisions.
+    survival_passes_per_s: f64,
     /// Median of single-stack CNN forward passes (batch 1), milliseconds.
     prior_forward_ms: f64,
     /// Training throughput of the CNN (batch 32, Adam), pairs per second.
@@ -160,6 +164,20 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
     let rollout_steps_per_s_viability = rate(a.repeats, || {
         rollout_steps(&sim_viability, &viability, scaled(2e4), 1)
     });
+    let (noisy_observer, noisy_obs) = noisy_mid_game_view();
+    // The agent's pass: the decision's horizon and the frames it serves.
+    let longer = Options {
+        horizon_cap: improved.horizon_cap + REPASS_FRAMES,
+        ..improved
+    };
+    let noisy_world = FlappySim::new(&noisy_observer, &noisy_obs, &longer);
+    let passes = scaled(20.0);
+    let survival_passes_per_s = rate(a.repeats, || {
+        for _ in 0..passes {
+            black_box(noisy_world.survival_grid(noisy_observer.model(), REPASS_FRAMES + 1));
+        }
+        passes
+    });
     let (prior_forward_ms, prior_train_samples_per_s) = prior_speed(a.repeats, a.scale);
     let report = Report {
         env_steps_per_s,
@@ -172,6 +190,7 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         world_builds_per_s,
         world_builds_per_s_viability,
         rollout_steps_per_s_viability,
+        survival_passes_per_s,
         prior_forward_ms,
         prior_train_samples_per_s,
         cores,
@@ -219,6 +238,10 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         println!(
             "rollout plan-steps/s, viability pass {:>14.0}",
             report.rollout_steps_per_s_viability
+        );
+        println!(
+            "survival passes/s (1 core)           {:>14.1}",
+            report.survival_passes_per_s
         );
         println!(
             "CNN prior forward (batch 1), ms       {:>14.3}",
