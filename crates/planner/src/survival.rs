@@ -16,10 +16,15 @@
 //! frames: the agent runs it again when a pipe appears or after [`REPASS_FRAMES`], and keeps
 //! the first frames' values only.
 
-/// Grid step in height (px).
+/// Grid step in height (px), unless the heights need more than [`MAX_Y_ROWS`] of them.
 const DY: f64 = 0.5;
-/// Grid step in velocity (px/frame).
+/// Grid step in velocity (px/frame), unless the velocities need more than [`MAX_V_ROWS`].
 const DV: f64 = 0.2;
+/// About the most grid points in height and in velocity: a game of any size (a protocol
+/// client may send a screen a million px high) gets a coarser grid, not a pass that runs out
+/// of memory (at most ~2.6 MB a step).
+const MAX_Y_ROWS: f64 = 1600.0;
+const MAX_V_ROWS: f64 = 400.0;
 /// Velocities below the flap's (less a few of its sds) or above the terminal speed are
 /// clamped to the grid's edge rows; this much room is added beyond them (px/frame).
 const V_PAD: f64 = 1.0;
@@ -66,11 +71,13 @@ pub struct NoisyDynamics {
 pub struct SurvivalGrid {
     dynamics: NoisyDynamics,
     y_min: f64,
+    dy: f64,
     ny: usize,
     v_min: f64,
+    dv: f64,
     nv: usize,
     /// `values[t][iv * ny + iy]`: the chance that a bird at step t with height
-    /// `y_min + iy·DY` and velocity `v_min + iv·DV` survives to the horizon.
+    /// `y_min + iy·dy` and velocity `v_min + iv·dv` survives to the horizon.
     values: Vec<Vec<f32>>,
 }
 
@@ -89,15 +96,20 @@ impl SurvivalGrid {
             .iter()
             .filter_map(|b| finite(b.1))
             .fold(y_min + DY, f64::max);
-        let ny = ((y_max - y_min) / DY).ceil() as usize + 2;
+        let dy = DY.max((y_max - y_min) / MAX_Y_ROWS);
+        let ny = ((y_max - y_min) / dy).ceil() as usize + 2;
         let fastest_rise = dynamics.flap.min(0.0) - 4.0 * dynamics.flap_sd;
         let v_min = fastest_rise - V_PAD;
-        let nv = ((dynamics.max_fall + V_PAD - v_min) / DV).ceil() as usize + 2;
+        let v_max = dynamics.max_fall.max(v_min) + V_PAD;
+        let dv = DV.max((v_max - v_min) / MAX_V_ROWS);
+        let nv = ((v_max - v_min) / dv).ceil() as usize + 2;
         let mut grid = SurvivalGrid {
             dynamics,
             y_min,
+            dy,
             ny,
             v_min,
+            dv,
             nv,
             values: Vec::new(),
         };
@@ -106,7 +118,7 @@ impl SurvivalGrid {
     }
 
     fn height(&self, iy: usize) -> f64 {
-        self.y_min + iy as f64 * DY
+        self.y_min + iy as f64 * self.dy
     }
 
     /// Every step's values from the horizon back to now; steps up to `kept` are kept.
@@ -132,9 +144,9 @@ impl SurvivalGrid {
         for t in (0..land.len() - 1).rev() {
             let (lo, hi) = land[t];
             // The rows alive at t: heights inside the band (the rest is a crash: 0).
-            let first = ((lo - self.y_min) / DY).ceil().max(0.0) as usize;
+            let first = ((lo - self.y_min) / self.dy).ceil().max(0.0) as usize;
             let last = if hi.is_finite() {
-                (((hi - self.y_min) / DY).floor() as isize).min(ny as isize - 1)
+                (((hi - self.y_min) / self.dy).floor() as isize).min(ny as isize - 1)
             } else {
                 ny as isize - 1
             };
@@ -150,7 +162,7 @@ impl SurvivalGrid {
                     }
                 }
                 for iv in 0..nv {
-                    let v = self.v_min + iv as f64 * DV;
+                    let v = self.v_min + iv as f64 * self.dv;
                     row.fill(0.0);
                     for &(z, w) in nodes(d.gravity_sd) {
                         let idle = (v + d.gravity + d.gravity_sd * z).min(d.max_fall);
@@ -195,11 +207,11 @@ impl SurvivalGrid {
         mixed: &mut Vec<f32>,
     ) {
         let ny = self.ny;
-        let fv = ((v - self.v_min) / DV).clamp(0.0, (self.nv - 1) as f64 - 1e-9);
+        let fv = ((v - self.v_min) / self.dv).clamp(0.0, (self.nv - 1) as f64 - 1e-9);
         let jv = fv as usize;
         let b = (fv - jv as f64) as f32;
         let jv1 = (jv + 1).min(self.nv - 1);
-        let shift = v / DY;
+        let shift = v / self.dy;
         let k = shift.floor();
         let a = (shift - k) as f32;
         let k = k as isize;
@@ -251,8 +263,8 @@ impl SurvivalGrid {
     /// The value at step t of a bird at height y with velocity v (bilinear).
     fn value(&self, t: usize, y: f64, v: f64) -> f64 {
         let grid = &self.values[t];
-        let fy = ((y - self.y_min) / DY).clamp(0.0, (self.ny - 1) as f64 - 1e-9);
-        let fv = ((v - self.v_min) / DV).clamp(0.0, (self.nv - 1) as f64 - 1e-9);
+        let fy = ((y - self.y_min) / self.dy).clamp(0.0, (self.ny - 1) as f64 - 1e-9);
+        let fv = ((v - self.v_min) / self.dv).clamp(0.0, (self.nv - 1) as f64 - 1e-9);
         let (iy, iv) = (fy as usize, fv as usize);
         let (a, b) = (fy - iy as f64, fv - iv as f64);
         let (iy1, iv1) = ((iy + 1).min(self.ny - 1), (iv + 1).min(self.nv - 1));
@@ -366,6 +378,21 @@ mod tests {
         let noisier = SurvivalGrid::new(&land, free(2.0 * sd), 1);
         let wide = noisier.chances(0, 100.0, 0.0).unwrap()[0];
         assert!((wide - 0.691).abs() < 0.03, "Φ(½): {wide}");
+    }
+
+    #[test]
+    fn a_screen_of_any_size_gets_a_grid_of_bounded_size() {
+        // A million px of sky and a flap of −10⁴ px/frame: coarser steps, not a huge grid.
+        let land = vec![(-1e6, 1e6); 5];
+        let huge = NoisyDynamics {
+            flap: -1e4,
+            ..dynamics(0.1)
+        };
+        let grid = SurvivalGrid::new(&land, huge, 2);
+        assert!(grid.ny <= MAX_Y_ROWS as usize + 3, "{}", grid.ny);
+        assert!(grid.nv <= MAX_V_ROWS as usize + 3, "{}", grid.nv);
+        let [idle, flap] = grid.chances(0, 0.0, 0.0).unwrap();
+        assert!(idle > 0.99 && flap > 0.99, "{idle} {flap}");
     }
 
     #[test]

@@ -1222,8 +1222,7 @@ fn decisions_of(rules: &Rules, opts: Options) -> Vec<Decision> {
         max_frames: Some(700),
     };
     play_game(&mut pb, rules, limits, 7, |_, _, _| {});
-    let decisions = log.lock().unwrap().clone();
-    decisions
+    log.lock().unwrap().clone()
 }
 
 #[test]
@@ -1265,7 +1264,11 @@ fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
     assert_eq!(actions(&judged), actions(&again));
     // A fit without noise has nothing to judge: the game is the default's, frame for frame.
     let exact = Preset::Dqn.rules();
-    let plain = decisions_of(&exact, Options::improved());
+    let without = Options {
+        survival_grid: false,
+        ..Options::improved()
+    };
+    let plain = decisions_of(&exact, without);
     let passed = decisions_of(&exact, with);
     assert_eq!(actions(&plain), actions(&passed));
     assert!(passed.iter().all(|d| d.chances.is_empty() && !d.overruled));
