@@ -169,15 +169,27 @@ impl PbAgent {
     }
 
     /// Judges `decision` by the survival pass, running a new pass where the last one is
-    /// stale, and takes the other action where its chance is clearly higher. The pass's time
-    /// counts in the decision's.
-    fn check_survival(&mut self, obs: &Observation, options: &Options, decision: &mut Decision) {
+    /// stale (a new pipe, [`REPASS_FRAMES`] since, or a fit that has moved: `sim` is this
+    /// decision's world), and takes the other action where its chance is clearly higher. The
+    /// pass's time counts in the decision's.
+    fn check_survival(
+        &mut self,
+        obs: &Observation,
+        sim: &FlappySim,
+        options: &Options,
+        decision: &mut Decision,
+    ) {
         let start = Instant::now();
         let newest_x = newest_pipe_x(obs);
-        let stale = self
-            .survival
-            .as_ref()
-            .is_none_or(|p| newest_x > p.newest_x || self.frame - p.frame >= REPASS_FRAMES as u64);
+        let Some(now) = sim.noisy_dynamics(self.observer.model()) else {
+            self.survival = None;
+            return;
+        };
+        let stale = self.survival.as_ref().is_none_or(|p| {
+            newest_x > p.newest_x
+                || self.frame - p.frame >= REPASS_FRAMES as u64
+                || !p.grid.dynamics().serves(&now)
+        });
         if stale {
             // Far enough that every frame it serves still sees its own horizon.
             let longer = Options {
@@ -284,7 +296,7 @@ impl Agent for PbAgent {
             )
         };
         if options.survival_grid {
-            self.check_survival(obs, &options, &mut decision);
+            self.check_survival(obs, &sim, &options, &mut decision);
         }
         self.stats.decisions += 1;
         self.stats.decision_ns += decision.elapsed_ns;

@@ -673,13 +673,21 @@ impl FlappySim {
     /// values of its first `kept` + 1 steps; `None` where the flap is a path, impulses are
     /// drawn per step, or the fit has measured no noise.
     pub fn survival_grid(&self, model: &FittedModel, kept: usize) -> Option<SurvivalGrid> {
+        let dynamics = self.noisy_dynamics(model)?;
+        let land = land(&self.bands, &self.gap_support, self.gap_span);
+        Some(SurvivalGrid::new(&land, dynamics, kept))
+    }
+
+    /// What [`FlappySim::survival_grid`] would step: this world's means, with `model`'s
+    /// noise as the margins take it; `None` where it runs no pass.
+    pub fn noisy_dynamics(&self, model: &FittedModel) -> Option<NoisyDynamics> {
         let gravity_sd = cautious_std(&model.idle.gamma);
         let flap_sd = cautious_std(&model.flap.gamma);
         let noisy = gravity_sd > 0.0 || flap_sd > 0.0;
         if !self.exact_impulses || !noise_measured(model) || !noisy {
             return None;
         }
-        let dynamics = NoisyDynamics {
+        Some(NoisyDynamics {
             gravity: self.idle_mean,
             gravity_sd,
             max_fall: self.max_fall,
@@ -687,9 +695,7 @@ impl FlappySim {
             flap_sd,
             flap_sets: self.flap_sets,
             ceiling_clamp: self.ceiling_clamp,
-        };
-        let land = land(&self.bands, &self.gap_support, self.gap_span);
-        Some(SurvivalGrid::new(&land, dynamics, kept))
+        })
     }
 
     /// The clearance margin (px) kept from obstacles above a bird that last flapped `frames`

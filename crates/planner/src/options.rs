@@ -272,8 +272,10 @@ impl Options {
     /// carried over between decisions and refined within one, mean impulses with a clearance
     /// margin of 4.5σ whose flap spread starts at a course's first flap
     /// ([`Options::margin_from_first_flap`]), unseen pipes as the span of the gaps seen, an
-    /// initial horizon of 60 frames, and plans handed to the world's pilot after a sampled
-    /// prefix of up to 1 + 4 actions. [`Options::viability`] stays off: it fixed the crashes it was built for, but
+    /// initial horizon of 60 frames, plans handed to the world's pilot after a sampled
+    /// prefix of up to 1 + 4 actions, and, in worlds with fitted noise, the survival pass
+    /// ([`Options::survival_grid`]) overruling a sampled choice that is clearly less likely to
+    /// survive. [`Options::viability`] stays off: it fixed the crashes it was built for, but
     /// a screen on noisy worlds lost games with it and it slows the rollouts (README).
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
     /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
@@ -281,6 +283,8 @@ impl Options {
     /// it lost 3 of 20, as the default (README). [`Options::noise_draws`] stays off: it lost
     /// 2 of 20 on noisy gravity and none on noisy flaps, within the noise of the default's 3
     /// and 1, and as the default it would change every noisy row (README).
+    /// [`Options::terminal_spread`] stays off: on a drawn world with noisy gravity it had
+    /// 13/20 where the default had 12/20 (README).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,
@@ -307,6 +311,10 @@ impl Options {
             // tables: on flaps with twice the goal's noise, 4 crashes in 3,579 pipes against 10
             // in 3,132).
             margin_from_first_flap: true,
+            // Chances, not margins, where they differ: on noisy gravity 19/20 at cap 1000
+            // against 17/20, on a drawn world with noisy gravity 19/20 at cap 200 against
+            // 12/20 (README's noise tables).
+            survival_grid: true,
             ..Options::paper()
         }
     }

@@ -66,6 +66,23 @@ pub struct NoisyDynamics {
     pub ceiling_clamp: bool,
 }
 
+impl NoisyDynamics {
+    /// Whether a pass stepped with `self` still serves a world with `now`: the same kind of
+    /// flap and ceiling and the same fastest fall (a new fastest fall seen moves it, and with
+    /// it which falls end at a pipe's lip), means within 1%, sds within 10%. The fit moves a
+    /// little every frame; a pass is not run again for that.
+    pub fn serves(&self, now: &NoisyDynamics) -> bool {
+        let near = |a: f64, b: f64, rel: f64| (a - b).abs() <= rel * a.abs().max(b.abs());
+        self.flap_sets == now.flap_sets
+            && self.ceiling_clamp == now.ceiling_clamp
+            && self.max_fall == now.max_fall
+            && near(self.gravity, now.gravity, 0.01)
+            && near(self.flap, now.flap, 0.01)
+            && near(self.gravity_sd, now.gravity_sd, 0.1)
+            && near(self.flap_sd, now.flap_sd, 0.1)
+    }
+}
+
 /// The chances of one pass, for its first steps.
 #[derive(Clone, Debug)]
 pub struct SurvivalGrid {
@@ -272,6 +289,11 @@ impl SurvivalGrid {
         let lower = at(iv, iy) + a * (at(iv, iy1) - at(iv, iy));
         let upper = at(iv1, iy) + a * (at(iv1, iy1) - at(iv1, iy));
         lower + b * (upper - lower)
+    }
+
+    /// What the pass stepped.
+    pub fn dynamics(&self) -> &NoisyDynamics {
+        &self.dynamics
     }
 
     /// Steps whose values are kept (decisions at steps 0 … `steps() − 2` can be judged).
