@@ -13,17 +13,19 @@
 //! interpolated bilinearly, so the chances carry an error of about a percent.
 //!
 //! Pipes move the same whatever the bird does, so one pass serves the decisions of many
-//! frames: the agent runs it again when a pipe appears or after [`REPASS_FRAMES`], and keeps
-//! the first frames' values only.
+//! frames: the agent runs it again when a pipe appears, when the fit has moved
+//! ([`NoisyDynamics::serves`]) or after [`REPASS_FRAMES`], and keeps the first frames' values
+//! only.
 
 /// Grid step in height (px), unless the heights need more than [`MAX_Y_ROWS`] of them.
 const DY: f64 = 0.5;
 /// Grid step in velocity (px/frame), unless the velocities need more than [`MAX_V_ROWS`].
 const DV: f64 = 0.2;
-/// About the most grid points in height and in velocity: a game of any size (a protocol
-/// client may send a screen a million px high) gets a coarser grid, not a pass that runs out
-/// of memory (at most ~2.6 MB a step).
+/// About the most grid points in height: a game of any size (a protocol client may send a
+/// screen a million px high) gets a coarser grid, not a pass that runs out of memory (with
+/// [`MAX_V_ROWS`], at most ~2.6 MB a step).
 const MAX_Y_ROWS: f64 = 1600.0;
+/// About the most grid points in velocity (the dqn rules need ~110).
 const MAX_V_ROWS: f64 = 400.0;
 /// Velocities below the flap's (less a few of its sds) or above the terminal speed are
 /// clamped to the grid's edge rows; this much room is added beyond them (px/frame).
