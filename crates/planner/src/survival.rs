@@ -230,7 +230,10 @@ impl SurvivalGrid {
         let jv = fv as usize;
         let b = (fv - jv as f64) as f32;
         let jv1 = (jv + 1).min(self.nv - 1);
-        let shift = v / self.dy;
+        // Moves beyond the grid's height land on its edge rows whatever their size: bounding
+        // the shift keeps the index arithmetic in range for any fitted velocity.
+        let reach = 2.0 * ny as f64;
+        let shift = (v / self.dy).clamp(-reach, reach);
         let k = shift.floor();
         let a = (shift - k) as f32;
         let k = k as isize;
@@ -413,6 +416,16 @@ mod tests {
             ..dynamics(0.1)
         };
         let grid = SurvivalGrid::new(&land, huge, 2);
+        // A velocity far beyond any grid moves the bird off its edge, not the arithmetic.
+        let wild = SurvivalGrid::new(
+            &land,
+            NoisyDynamics {
+                flap: -1e300,
+                ..dynamics(0.1)
+            },
+            2,
+        );
+        assert!(wild.chances(0, 0.0, 1e300).is_some());
         assert!(grid.ny <= MAX_Y_ROWS as usize + 3, "{}", grid.ny);
         assert!(grid.nv <= MAX_V_ROWS as usize + 3, "{}", grid.nv);
         let [idle, flap] = grid.chances(0, 0.0, 0.0).unwrap();
