@@ -77,8 +77,12 @@ pub type DecisionSink = Box<dyn FnMut(&Decision, &Observer) + Send>;
 struct SurvivalPass {
     /// The frame whose world the pass stepped from (its step 0).
     frame: u64,
-    /// Where the newest pipe on screen was then (−∞ for none): pipes only move left, so a
-    /// newest pipe further right is a new one, which calls for a new pass.
+    /// Where the newest pipe on screen was at the last frame this pass served (−∞ for
+    /// none): pipes only move left, so a newest pipe further right than a frame ago is a new
+    /// one, which calls for a new pass. It is tracked frame by frame, not kept from the
+    /// pass's own frame: where the spacing is a whole number of frames of pipe motion (the
+    /// dqn rules: 144 px at 4 px a frame) each new pipe first shows at the very x its
+    /// predecessor did.
     newest_x: f64,
     grid: SurvivalGrid,
 }
@@ -205,9 +209,10 @@ impl PbAgent {
                     grid,
                 });
         }
-        let Some(pass) = &self.survival else {
+        let Some(pass) = self.survival.as_mut() else {
             return;
         };
+        pass.newest_x = newest_x;
         let step = (self.frame - pass.frame) as usize;
         let velocity = self.observer.velocity();
         if let Some(chances) = pass.grid.chances(step, obs.bird.y, velocity) {
@@ -227,6 +232,7 @@ impl PbAgent {
                     .collect();
             }
             decision.chances = chances.to_vec();
+            decision.pass_age = Some(step);
         }
         decision.elapsed_ns += start.elapsed().as_nanos() as u64;
     }

@@ -132,6 +132,10 @@ pub struct Decision {
     /// survival pass ([`Options::survival_grid`]; empty where it did not run).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub chances: Vec<f64>,
+    /// Frames since the survival pass that judged this decision ran (0: it ran for this one;
+    /// `None` where no pass judged it), so a trace shows which pass each chance came from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pass_age: Option<usize>,
     /// True if the survival pass overruled the sampled choice.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub overruled: bool,

@@ -1273,3 +1273,63 @@ fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
     assert_eq!(actions(&plain), actions(&passed));
     assert!(passed.iter().all(|d| d.chances.is_empty() && !d.overruled));
 }
+
+#[test]
+fn a_new_pipe_calls_for_a_new_survival_pass_even_where_it_shows_where_the_last_one_did() {
+    // On the dqn rules pipes are 144 px apart and move 4 px a frame, so every new pipe first
+    // shows at the x its predecessor first showed at, 36 frames earlier. A pass must still be
+    // run for it: until then the pass knows only an imagined pipe where the real one is.
+    use std::sync::{Arc, Mutex};
+    let noisy = Rules {
+        gravity_noise_std: 0.1,
+        ..Preset::Dqn.rules()
+    };
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let sink = Arc::clone(&log);
+    let mut pb = PbAgent::new(
+        "pb-uniform",
+        Box::new(UniformPrior { alpha0: 1.0 }),
+        Options::improved(),
+        Budget::Samples(64),
+    )
+    .with_sink(Box::new(move |d: &Decision, _| {
+        sink.lock().unwrap().push(d.pass_age)
+    }));
+    let newest = |pipes: &[flappy::PipeView]| pipes.last().map_or(f64::NEG_INFINITY, |p| p.x);
+    let mut env = flappy::Env::new(noisy.clone(), Limits::default());
+    let (first, _) = env.reset(7);
+    // The newest pipe's x in the observation each decision saw.
+    let mut seen = vec![newest(first.pipes())];
+    let limits = Limits {
+        max_score: Some(6),
+        max_frames: Some(800),
+    };
+    play_game(&mut pb, &noisy, limits, 7, |env, _, _| {
+        seen.push(newest(env.observation().pipes()))
+    });
+    let ages = log.lock().unwrap().clone();
+    let mut new_pipes = 0;
+    let mut since_new = usize::MAX;
+    for (i, age) in ages.iter().enumerate().skip(1) {
+        let appeared = seen[i] > seen[i - 1];
+        since_new = if appeared {
+            0
+        } else {
+            since_new.saturating_add(1)
+        };
+        let Some(age) = *age else { continue };
+        if appeared {
+            new_pipes += 1;
+            assert_eq!(
+                age, 0,
+                "decision {i}: a new pipe is judged by a pass {age} frames old"
+            );
+        }
+        assert!(
+            age <= since_new,
+            "decision {i}: pass {age} frames old, new pipe {since_new} ago"
+        );
+        assert!(age < planner::survival::REPASS_FRAMES);
+    }
+    assert!(new_pipes >= 4, "{new_pipes} new pipes judged");
+}
