@@ -8,7 +8,8 @@
 //! actions are both clear and the survivor count picks the one with the smaller chance. The
 //! pass computes, for every step t of the horizon, height y and velocity v, the chance that
 //! a bird there survives to the horizon when it plays its best from then on, with gravity's
-//! and the flap's noise drawn every frame (a three-point Gauss–Hermite rule) and its
+//! and the flap's noise drawn every frame (gravity's by a three-point Gauss–Hermite rule,
+//! the flap's, one draw that moves a whole arc, by a normal cut into bins out to 4σ) and its
 //! velocity capped at the fitted terminal speed. Values between grid points are
 //! interpolated bilinearly, so the chances carry an error of about a percent.
 //!
@@ -37,16 +38,55 @@ const Y_PAD: f64 = 60.0;
 /// Frames one pass serves at most: the agent runs a new pass after this many frames.
 pub const REPASS_FRAMES: usize = 40;
 
-/// Three-point Gauss–Hermite rule for a standard normal: (node, weight).
+/// Three-point Gauss–Hermite rule for a standard normal: (node, weight). Gravity's noise is
+/// drawn every frame, so over the frames of a fall these compound into a spread whose tails
+/// the rule represents well.
 const NODES: [(f64, f32); 3] = [
     (-1.732_050_807_568_877_2, 1.0 / 6.0),
     (0.0, 2.0 / 3.0),
     (1.732_050_807_568_877_2, 1.0 / 6.0),
 ];
 
-/// The rule for a Gaussian of sd `sd`: one node where there is no noise.
+/// The rule for gravity's noise of sd `sd`: one node where there is no noise.
 fn nodes(sd: f64) -> &'static [(f64, f32)] {
     if sd > 0.0 { &NODES } else { &[(0.0, 1.0)] }
+}
+
+/// How far out the flap's rule reaches (sds): beyond it, the rule's outermost bins hold the
+/// rest of the mass.
+const FLAP_REACH: f64 = 4.0;
+/// The width of the flap's bins (sds) where a set flap makes its rule one row per step, and
+/// where an added flap needs one per velocity (nine bins, about twice a pass's cost).
+const FLAP_BIN_SET: f64 = 0.5;
+const FLAP_BIN_ADD: f64 = 1.0;
+
+/// A standard normal cut into bins of `width` from −[`FLAP_REACH`] to +[`FLAP_REACH`] (the
+/// two outer bins open-ended), each a node at its conditional mean carrying its mass.
+///
+/// The flap's noise is one draw that moves a whole arc: a flap 2.5σ strong lifts the apex
+/// by 2.5σ, and whether that reaches a pipe is what the chance must see. Three Gauss–Hermite
+/// nodes put nothing beyond 1.73σ and would call an apex 2σ from a pipe certain to pass;
+/// here every bin edge's tail mass is exact (e.g. 0.62% beyond 2.5σ).
+fn binned_normal(width: f64) -> Vec<(f64, f32)> {
+    let density = |z: f64| (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let half = (FLAP_REACH / width).round() as i64;
+    let edge = |i: i64| {
+        if i <= -half {
+            f64::NEG_INFINITY
+        } else if i > half {
+            f64::INFINITY
+        } else {
+            (i as f64 - 0.5) * width
+        }
+    };
+    (-half..=half)
+        .map(|i| {
+            let (a, b) = (edge(i), edge(i + 1));
+            let mass = physics::normal_cdf(b) - physics::normal_cdf(a);
+            let at = |z: f64| if z.is_finite() { density(z) } else { 0.0 };
+            ((at(a) - at(b)) / mass, mass as f32)
+        })
+        .collect()
 }
 
 /// What the pass steps: the fitted model's means and noise.
@@ -89,6 +129,8 @@ impl NoisyDynamics {
 #[derive(Clone, Debug)]
 pub struct SurvivalGrid {
     dynamics: NoisyDynamics,
+    /// The flap noise's rule (one node where there is none).
+    flap_nodes: Vec<(f64, f32)>,
     y_min: f64,
     dy: f64,
     ny: usize,
@@ -122,8 +164,18 @@ impl SurvivalGrid {
         let v_max = dynamics.max_fall.max(v_min) + V_PAD;
         let dv = DV.max((v_max - v_min) / MAX_V_ROWS);
         let nv = ((v_max - v_min) / dv).ceil() as usize + 2;
+        let flap_nodes = if dynamics.flap_sd > 0.0 {
+            binned_normal(if dynamics.flap_sets {
+                FLAP_BIN_SET
+            } else {
+                FLAP_BIN_ADD
+            })
+        } else {
+            vec![(0.0, 1.0)]
+        };
         let mut grid = SurvivalGrid {
             dynamics,
+            flap_nodes,
             y_min,
             dy,
             ny,
@@ -175,7 +227,7 @@ impl SurvivalGrid {
                 if d.flap_sets {
                     // A set flap leaves the same velocity whatever the bird's: one row.
                     flap_row.fill(0.0);
-                    for &(z, w) in nodes(d.flap_sd) {
+                    for &(z, w) in &self.flap_nodes {
                         let v = d.flap + d.flap_sd * z;
                         self.accumulate(&next, v, w, first, last, &mut flap_row, &mut mixed);
                     }
@@ -191,7 +243,7 @@ impl SurvivalGrid {
                         &flap_row
                     } else {
                         flap_add.fill(0.0);
-                        for &(z, w) in nodes(d.flap_sd) {
+                        for &(z, w) in &self.flap_nodes {
                             let v = v + d.flap + d.flap_sd * z;
                             self.accumulate(&next, v, w, first, last, &mut flap_add, &mut mixed);
                         }
@@ -317,9 +369,8 @@ impl SurvivalGrid {
             let y = y + v;
             if d.ceiling_clamp { y.max(0.0) } else { y }
         };
-        let expect = |velocity: &dyn Fn(f64) -> f64, sd: f64| {
-            nodes(sd)
-                .iter()
+        let expect = |velocity: &dyn Fn(f64) -> f64, rule: &[(f64, f32)]| {
+            rule.iter()
                 .map(|&(z, w)| {
                     let v = velocity(z);
                     f64::from(w) * self.value(t + 1, move_to(v), v)
@@ -328,14 +379,14 @@ impl SurvivalGrid {
         };
         let idle = expect(
             &|z| (v + d.gravity + d.gravity_sd * z).min(d.max_fall),
-            d.gravity_sd,
+            nodes(d.gravity_sd),
         );
         let flap = expect(
             &|z| {
                 let gamma = d.flap + d.flap_sd * z;
                 if d.flap_sets { gamma } else { v + gamma }
             },
-            d.flap_sd,
+            &self.flap_nodes,
         );
         Some([idle, flap])
     }
@@ -405,6 +456,70 @@ mod tests {
         let noisier = SurvivalGrid::new(&land, free(2.0 * sd), 1);
         let wide = noisier.chances(0, 100.0, 0.0).unwrap()[0];
         assert!((wide - 0.691).abs() < 0.03, "Φ(½): {wide}");
+    }
+
+    #[test]
+    fn the_flap_rule_is_a_normal_cut_into_bins_with_exact_tails() {
+        for width in [FLAP_BIN_SET, FLAP_BIN_ADD] {
+            let rule = binned_normal(width);
+            let total: f64 = rule.iter().map(|&(_, w)| f64::from(w)).sum();
+            let mean: f64 = rule.iter().map(|&(z, w)| z * f64::from(w)).sum();
+            let var: f64 = rule.iter().map(|&(z, w)| z * z * f64::from(w)).sum();
+            assert!(
+                (total - 1.0).abs() < 1e-6 && mean.abs() < 1e-6,
+                "{total} {mean}"
+            );
+            // Each node at its bin's mean: a little less spread than the normal.
+            assert!((0.9..=1.0).contains(&var), "{var}");
+            let beyond = |t: f64| -> f64 {
+                rule.iter()
+                    .filter(|&&(z, _)| z > t)
+                    .map(|&(_, w)| f64::from(w))
+                    .sum()
+            };
+            // The tails at the bins' outer edges: P(Z > 2.5) = 0.0062 and P(Z > 3.5) =
+            // 0.00023 for bins 1σ wide, P(Z > 2.75) = 0.0030 and P(Z > 3.75) = 0.00009 for
+            // bins ½σ wide.
+            let (near, far) = if width == FLAP_BIN_ADD {
+                ([2.5, 0.00621], [3.5, 0.000233])
+            } else {
+                ([2.75, 0.00298], [3.75, 0.0000884])
+            };
+            assert!(
+                (beyond(near[0]) - near[1]).abs() < 1e-4,
+                "{}",
+                beyond(near[0])
+            );
+            assert!((beyond(far[0]) - far[1]).abs() < 1e-5, "{}", beyond(far[0]));
+        }
+        assert_eq!(binned_normal(FLAP_BIN_SET).len(), 17);
+        assert_eq!(binned_normal(FLAP_BIN_ADD).len(), 9);
+    }
+
+    #[test]
+    fn a_flap_whose_apex_a_strong_draw_lifts_into_a_pipe_has_that_draws_tail() {
+        // Gravity 1 without noise; a set flap of −9 ± 0.2 from rest rises 45 + 10δ px for a
+        // flap 9 + δ strong (0 ≤ δ < 1). A pipe edge 45 + 10·(2.6·0.2) px above the bird is
+        // hit by draws beyond 2.6σ: the chance is Φ(2.6) = 0.9953. Three Gauss–Hermite nodes
+        // (none beyond 1.73σ) would call it certain.
+        let sd = 0.2;
+        let line = |z: f64| 200.0 - (45.0 + 10.0 * sd * z);
+        let flap_only = NoisyDynamics {
+            flap_sd: sd,
+            ..dynamics(0.0)
+        };
+        let chance = |z: f64| {
+            let land = vec![(line(z), 380.0); 30];
+            SurvivalGrid::new(&land, flap_only, 1)
+                .chances(0, 200.0, 0.0)
+                .unwrap()[1]
+        };
+        let near = chance(2.6);
+        assert!((near - 0.9953).abs() < 0.003, "{near}");
+        assert!(chance(5.0) > 0.9999);
+        // Nearer edges, within the bins' coarseness: Φ(2) = 0.977, Φ(1) = 0.841.
+        assert!((chance(2.0) - 0.977).abs() < 0.01, "{}", chance(2.0));
+        assert!((chance(1.0) - 0.841).abs() < 0.02, "{}", chance(1.0));
     }
 
     #[test]
