@@ -137,6 +137,9 @@ pub struct SurvivalGrid {
     v_min: f64,
     dv: f64,
     nv: usize,
+    /// The band of each kept step (`land[t]`), so the first move of a decision is judged
+    /// exactly rather than between grid points.
+    land: Vec<(f64, f64)>,
     /// `values[t][iv * ny + iy]`: the chance that a bird at step t with height
     /// `y_min + iy·dy` and velocity `v_min + iv·dv` survives to the horizon.
     values: Vec<Vec<f32>>,
@@ -182,6 +185,7 @@ impl SurvivalGrid {
             v_min,
             dv,
             nv,
+            land: land[..land.len().min(kept + 1)].to_vec(),
             values: Vec::new(),
         };
         grid.pass(land, kept);
@@ -369,11 +373,20 @@ impl SurvivalGrid {
             let y = y + v;
             if d.ceiling_clamp { y.max(0.0) } else { y }
         };
+        // The first move is tested against its band exactly: a bird a hair past a pipe's
+        // lip is dead, while the grid's interpolation would give it nearly the chance of the
+        // grid point inside.
+        let (lo, hi) = self.land[t + 1];
         let expect = |velocity: &dyn Fn(f64) -> f64, rule: &[(f64, f32)]| {
             rule.iter()
                 .map(|&(z, w)| {
                     let v = velocity(z);
-                    f64::from(w) * self.value(t + 1, move_to(v), v)
+                    let y = move_to(v);
+                    if lo <= y && y <= hi {
+                        f64::from(w) * self.value(t + 1, y, v)
+                    } else {
+                        0.0
+                    }
                 })
                 .sum()
         };
@@ -419,6 +432,19 @@ mod tests {
         assert!(idle < 1e-6 && flap > 0.999, "{idle} {flap}");
         assert!(grid.chances(5, 100.0, 0.0).is_none(), "past the kept steps");
         assert!(grid.chances(4, 100.0, 0.0).is_some());
+    }
+
+    #[test]
+    fn a_first_move_a_hair_past_a_lip_is_a_crash() {
+        // At the terminal speed of 10 px/frame, 10 px above the band's lowest height: idling
+        // lands on the edge and lives; a thousandth of a px lower it lands past it and dies,
+        // although the grid point it lands beside is alive.
+        let land = vec![(f64::NEG_INFINITY, 300.0); 40];
+        let grid = SurvivalGrid::new(&land, dynamics(0.1), 5);
+        let on_edge = grid.chances(0, 290.0, 10.0).unwrap()[0];
+        let past = grid.chances(0, 290.001, 10.0).unwrap()[0];
+        assert!(on_edge > 0.99, "{on_edge}");
+        assert_eq!(past, 0.0);
     }
 
     #[test]
