@@ -55,9 +55,11 @@ fn nodes(sd: f64) -> &'static [(f64, f32)] {
 /// How far out the flap's rule reaches (sds): beyond it, the rule's outermost bins hold the
 /// rest of the mass.
 const FLAP_REACH: f64 = 4.0;
-/// The width of the flap's bins (sds) where a set flap makes its rule one row per step, and
-/// where an added flap needs one per velocity (nine bins, about twice a pass's cost).
+/// The width of the flap's bins (sds) for a flap that sets the velocity: its rule is one row
+/// per step, so 17 bins cost little.
 const FLAP_BIN_SET: f64 = 0.5;
+/// The width for a flap that adds to the velocity: it needs a row per velocity, so 9 bins
+/// (about twice a pass's cost).
 const FLAP_BIN_ADD: f64 = 1.0;
 
 /// A standard normal cut into bins of `width` from −[`FLAP_REACH`] to +[`FLAP_REACH`] (the
