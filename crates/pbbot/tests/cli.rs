@@ -121,6 +121,9 @@ fn bad_flags_and_files_are_one_line_errors() {
     );
     fails_with(&["eval", "--games", "1000000000000"], "--games");
     fails_with(&["eval", "--noise-draws", "1000000000"], "--noise-draws");
+    fails_with(&["eval", "--survival-margin", "1.5"], "--survival-margin");
+    fails_with(&["eval", "--survival-margin=-0.1"], "--survival-margin");
+    fails_with(&["eval", "--survival-margin", "nan"], "--survival-margin");
     // What clap refuses is one line too (its usage block and pointer to --help folded).
     fails_with(
         &["eval", "--margin-from-first-flap", "maybe"],
@@ -256,6 +259,10 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         "true",
         "--clearance",
         "3",
+        "--survival-margin",
+        "0",
+        "--expect-unseen-gap",
+        "true",
         "--out",
         file.to_str().unwrap(),
     ]);
@@ -264,6 +271,8 @@ fn eval_out_is_written_and_fit_prints_the_model() {
     assert_eq!(v["options"]["margin_from_first_flap"], false);
     assert_eq!(v["options"]["terminal_spread"], true);
     assert_eq!(v["options"]["clearance"], 3.0);
+    assert_eq!(v["options"]["survival_margin"], 0.0);
+    assert_eq!(v["options"]["expect_unseen_gap"], true);
     assert_eq!(v["options"]["pilot"], 1.0, "the improved mode's");
     let (code, out, _) = pbbot(&["fit", "--frames", "200"]);
     assert_eq!(code, 0);

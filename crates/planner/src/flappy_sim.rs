@@ -22,7 +22,7 @@
 //! the other action does not, the pilot takes the other.
 
 use crate::sampling::{FastRng, gaussian, uniform};
-use crate::survival::{NoisyDynamics, SurvivalGrid};
+use crate::survival::{NoisyDynamics, SurvivalGrid, UnseenGap, gap_top_nodes};
 use crate::viable::{MeanDynamics, Viability};
 use crate::{CLEAR, CRASH, Contact, Impulses, Options, Simulator, UnseenPipes};
 use flappy::{Observation, splitmix64};
@@ -118,6 +118,20 @@ pub struct FlappySim {
     steers: bool,
     /// The margin below grows where a flap would not correct ([`Options::checked_correction`]).
     checked_correction: bool,
+    /// The next pipe not yet on screen, for a survival pass that takes the chance over its
+    /// gap ([`Options::expect_unseen_gap`]); None without the option.
+    next_unseen: Option<NextUnseen>,
+}
+
+/// Where the next pipe not yet on screen meets the bird, and the land without it.
+#[derive(Clone, Debug)]
+struct NextUnseen {
+    /// The step at which it comes on screen.
+    appears: usize,
+    /// The steps at which it overlaps the bird.
+    steps: std::ops::Range<usize>,
+    /// What [`land`] gives, but with this pipe left out.
+    land: Vec<(f64, f64)>,
 }
 
 /// Lowest and highest aim of the pilot, as fractions of its range: a spread of aims gives the
@@ -541,8 +555,26 @@ impl FlappySim {
             .iter()
             .copied()
             .fold(f64::NEG_INFINITY, f64::max);
+        // The land of the pass as `land` gives it, less the next unseen pipe, which the pass
+        // then takes gap by gap.
+        let expecting = opts.expect_unseen_gap && opts.survival_grid && speed > 0.0;
+        let mut next_unseen = None;
+        let mut without_next: Vec<(f64, f64)> = if expecting {
+            bands.iter().map(|b| (b.lo, b.hi)).collect()
+        } else {
+            Vec::new()
+        };
         for j in 0..MAX_UNSEEN {
             let x0 = last_x + (j + 1) as f64 * spacing;
+            if j == 0 && expecting {
+                let mut steps = (1..n).filter(|&t| overlaps(x0, t));
+                if let Some(first) = steps.next() {
+                    let end = steps.next_back().unwrap_or(first) + 1;
+                    // The first step at which its left edge is on screen.
+                    let appears = ((x0 - obs.screen_width) / speed).floor() + 1.0;
+                    next_unseen = Some((appears.clamp(1.0, n as f64) as usize, first..end));
+                }
+            }
             for (t, band) in bands.iter_mut().enumerate().skip(1) {
                 if overlaps(x0, t) {
                     match opts.unseen {
@@ -551,6 +583,11 @@ impl FlappySim {
                             band.lo = band.lo.max(lowest);
                             band.hi = band.hi.min(highest + gap_span);
                         }
+                    }
+                    if j > 0 && expecting && !gap_support.is_empty() {
+                        let (lo, hi) = &mut without_next[t];
+                        *lo = lo.max(lowest);
+                        *hi = hi.min(highest + gap_span);
                     }
                 }
             }
@@ -575,7 +612,15 @@ impl FlappySim {
             for band in &mut bands {
                 band.lo = band.lo.max(0.0);
             }
+            for (lo, _) in &mut without_next {
+                *lo = lo.max(0.0);
+            }
         }
+        let next_unseen = next_unseen.map(|(appears, steps)| NextUnseen {
+            appears,
+            steps,
+            land: without_next,
+        });
         // The pass steps the mean velocities, not a path's moves nor noisy draws: there the
         // rule plays alone.
         let wants_pass = opts.viability || (opts.checked_correction && margined);
@@ -627,6 +672,7 @@ impl FlappySim {
             steers: opts.viability && viable.is_some(),
             checked_correction: opts.checked_correction && viable.is_some(),
             viable,
+            next_unseen,
         }
     }
 
@@ -674,6 +720,18 @@ impl FlappySim {
     /// drawn per step, or the fit has measured no noise.
     pub fn survival_grid(&self, model: &FittedModel, kept: usize) -> Option<SurvivalGrid> {
         let dynamics = self.noisy_dynamics(model)?;
+        if let Some(next) = &self.next_unseen {
+            let gaps = gap_top_nodes(&self.gap_support)
+                .into_iter()
+                .map(|(top, w)| ((top, top + self.gap_span), w))
+                .collect();
+            let unseen = UnseenGap {
+                appears: next.appears,
+                steps: next.steps.clone(),
+                gaps,
+            };
+            return Some(SurvivalGrid::expecting(&next.land, &unseen, dynamics, kept));
+        }
         let land = land(&self.bands, &self.gap_support, self.gap_span);
         Some(SurvivalGrid::new(&land, dynamics, kept))
     }
@@ -1060,6 +1118,83 @@ mod tests {
         };
         let drawn = FlappySim::new(&observer, &obs, &sampled);
         assert!(drawn.survival_grid(observer.model(), 3).is_none());
+    }
+
+    /// The pass over a noisy game of `rules` after 80 frames, with and without
+    /// [`Options::expect_unseen_gap`], and the states it serves to compare them at.
+    fn passes_with_and_without_expectation(
+        rules: flappy::Rules,
+    ) -> (SurvivalGrid, SurvivalGrid, Vec<(usize, f64, f64)>) {
+        let (observer, obs) = hovered(rules, 5, 80);
+        let model = observer.model();
+        let pass = |expect| {
+            let opts = Options {
+                expect_unseen_gap: expect,
+                horizon_cap: 130,
+                ..Options::improved()
+            };
+            FlappySim::new(&observer, &obs, &opts)
+                .survival_grid(model, 41)
+                .unwrap()
+        };
+        let states = (0..40)
+            .step_by(3)
+            .flat_map(|t| {
+                (0..24).map(move |k| (t, 20.0 + 15.0 * f64::from(k), -6.0 + f64::from(k % 8) * 2.0))
+            })
+            .collect();
+        (pass(false), pass(true), states)
+    }
+
+    #[test]
+    fn where_every_gap_is_the_same_the_expected_gap_is_the_span() {
+        let one_gap = flappy::Rules {
+            gravity_noise_std: 0.1,
+            flap_noise_std: 0.3,
+            gap_top_min: 130.0,
+            gap_top_max: 130.0,
+            ..flappy::Preset::Dqn.rules()
+        };
+        let (span, expected, states) = passes_with_and_without_expectation(one_gap);
+        for (t, y, v) in states {
+            assert_eq!(
+                span.chances(t, y, v),
+                expected.chances(t, y, v),
+                "{t} {y} {v}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_expected_gap_is_never_more_hopeful_than_the_span_of_the_gaps() {
+        // Every gap lies inside the span, and a pass's chances only grow with the land. (The
+        // robustness table's fast pipes and narrow gap, where that matters.)
+        let noisy = flappy::Rules {
+            gravity: 1.2,
+            flap_velocity: -10.0,
+            max_fall_velocity: 12.0,
+            pipe_speed: 5.0,
+            pipe_gap: 90.0,
+            gravity_noise_std: 0.1,
+            flap_noise_std: 0.3,
+            ..flappy::Preset::Dqn.rules()
+        };
+        let (span, expected, states) = passes_with_and_without_expectation(noisy);
+        let mut lower = 0;
+        for (t, y, v) in states {
+            let (a, b) = (
+                span.chances(t, y, v).unwrap(),
+                expected.chances(t, y, v).unwrap(),
+            );
+            for k in 0..2 {
+                assert!(b[k] <= a[k] + 1e-5, "{t} {y} {v}: {b:?} vs {a:?}");
+                lower += usize::from(b[k] < a[k] - 1e-3);
+            }
+        }
+        assert!(
+            lower > 0,
+            "the gaps seen differ, so some state is worth less"
+        );
     }
 
     #[test]

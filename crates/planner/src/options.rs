@@ -213,15 +213,33 @@ pub struct Options {
     /// A backward pass over a grid of heights and velocities ([`crate::survival`]) gives
     /// each first action's chance to survive the horizon under the fitted noise, playing its
     /// best from then on; where the sampled choice's chance is more than
-    /// [`SURVIVAL_MARGIN`] below the other action's, the other is taken. false = the
+    /// [`Options::survival_margin`] below the other action's, the other is taken. false = the
     /// sampled choice stands. Only worlds with fitted noise and a flap that sets or adds a
     /// velocity are changed. Options saved before it existed read as false.
     #[serde(default)]
     pub survival_grid: bool,
+    /// How much more likely (in chance to survive) the other first action must be, by the
+    /// survival pass, to overrule the sampled choice ([`Options::survival_grid`]); in [0, 1].
+    /// Options saved before it existed read as [`SURVIVAL_MARGIN`], the planner they were
+    /// saved from.
+    #[serde(default = "default_survival_margin")]
+    pub survival_margin: f64,
+    /// The survival pass ([`Options::survival_grid`]) takes the chance over where the next
+    /// pipe not yet on screen will have its gap (the gaps seen, as often as they were seen),
+    /// known from the frame that pipe comes on screen, so a bird is judged by how well it can
+    /// meet any of them once seen. false = the pass lets the bird anywhere in the span of the
+    /// gaps seen there, which is optimistic: a height inside one gap and outside another
+    /// counts as safe. Options saved before it existed read as false.
+    #[serde(default)]
+    pub expect_unseen_gap: bool,
 }
 
-/// How much more likely the other first action must be to survive, by the survival pass, to
-/// overrule the sampled choice ([`Options::survival_grid`]). Where both chances are equal (both
+fn default_survival_margin() -> f64 {
+    SURVIVAL_MARGIN
+}
+
+/// The default [`Options::survival_margin`]: how much more likely the other first action must
+/// be to survive, by the survival pass, to overrule the sampled choice. Where both chances are equal (both
 /// 1 far from any pipe) the sampled choice stands. Small: overruling on the grid's error (about
 /// a percent) costs at most that error, while a real difference let through costs all of it,
 /// and a game meets thousands of such choices (at 0.05, a traced loss on noisy gravity idled
@@ -264,6 +282,8 @@ impl Options {
             margin_from_first_flap: false,
             terminal_spread: false,
             survival_grid: false,
+            survival_margin: SURVIVAL_MARGIN,
+            expect_unseen_gap: false,
         }
     }
 
@@ -370,4 +390,21 @@ impl Budget {
     pub const MAX_MILLIS: f64 = 60_000.0;
     /// Most plans a decision may sample.
     pub const MAX_SAMPLES: u64 = 10_000_000;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_saved_before_the_margin_and_the_expected_gap_read_as_the_planner_they_came_from() {
+        let mut saved = serde_json::to_value(Options::improved()).unwrap();
+        let fields = saved.as_object_mut().unwrap();
+        assert!(fields.remove("survival_margin").is_some());
+        assert!(fields.remove("expect_unseen_gap").is_some());
+        let read: Options = serde_json::from_value(saved).unwrap();
+        assert_eq!(read, Options::improved());
+        assert_eq!(read.survival_margin, SURVIVAL_MARGIN);
+        assert!(!read.expect_unseen_gap);
+    }
 }

@@ -127,6 +127,53 @@ impl NoisyDynamics {
     }
 }
 
+/// The next pipe not yet on screen, for a pass that takes the chance over its gap
+/// ([`SurvivalGrid::expecting`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnseenGap {
+    /// The step at which it comes on screen, so its gap is known from then on.
+    pub appears: usize,
+    /// The steps at which it overlaps the bird.
+    pub steps: std::ops::Range<usize>,
+    /// Where its gap may be: the heights of the bird's top edge each lets through, with its
+    /// chance (the chances sum to 1).
+    pub gaps: Vec<((f64, f64), f32)>,
+}
+
+/// Most gaps [`UnseenGap::gaps`] is given: each is a sweep of its own.
+pub const MAX_UNSEEN_GAPS: usize = 8;
+
+/// The gap tops seen (`tops`, with repeats) as at most [`MAX_UNSEEN_GAPS`] tops with their
+/// frequencies: each distinct top where there are few, else the medians of equal-count runs
+/// of the sorted tops.
+pub fn gap_top_nodes(tops: &[f64]) -> Vec<(f64, f32)> {
+    let mut sorted: Vec<f64> = tops.iter().copied().filter(|t| t.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut distinct: Vec<(f64, usize)> = Vec::new();
+    for &t in &sorted {
+        match distinct.last_mut() {
+            Some((top, count)) if *top == t => *count += 1,
+            _ => distinct.push((t, 1)),
+        }
+    }
+    if distinct.len() <= MAX_UNSEEN_GAPS {
+        return distinct
+            .into_iter()
+            .map(|(t, c)| (t, (c as f64 / n as f64) as f32))
+            .collect();
+    }
+    (0..MAX_UNSEEN_GAPS)
+        .map(|k| {
+            let (a, b) = (k * n / MAX_UNSEEN_GAPS, (k + 1) * n / MAX_UNSEEN_GAPS);
+            (sorted[(a + b) / 2], ((b - a) as f64 / n as f64) as f32)
+        })
+        .collect()
+}
+
 /// The chances of one pass, for its first steps.
 #[derive(Clone, Debug)]
 pub struct SurvivalGrid {
@@ -151,6 +198,32 @@ impl SurvivalGrid {
     /// The pass over `land` (per step t = 0 … h, the heights of the bird's top edge that do
     /// not collide: `land[0]` is now), keeping the values of steps 0 … `kept`.
     pub fn new(land: &[(f64, f64)], dynamics: NoisyDynamics, kept: usize) -> SurvivalGrid {
+        let mut grid = SurvivalGrid::sized(land, dynamics, kept);
+        grid.pass(land, kept);
+        grid
+    }
+
+    /// The pass over `land` (which leaves out the pipe `unseen`), taking the chance over
+    /// where that pipe's gap will be: a bird at the step it appears is worth the gaps'
+    /// weighted values there, each from a sweep with that gap
+    /// ([`Options::expect_unseen_gap`](crate::Options::expect_unseen_gap)).
+    pub fn expecting(
+        land: &[(f64, f64)],
+        unseen: &UnseenGap,
+        dynamics: NoisyDynamics,
+        kept: usize,
+    ) -> SurvivalGrid {
+        let mut grid = SurvivalGrid::sized(land, dynamics, kept);
+        if land.len() > 1 && !unseen.gaps.is_empty() {
+            grid.pass_expecting(land, unseen, kept);
+        } else {
+            grid.pass(land, kept);
+        }
+        grid
+    }
+
+    /// The grid `land`'s heights and `dynamics`' velocities need, with no values yet.
+    fn sized(land: &[(f64, f64)], dynamics: NoisyDynamics, kept: usize) -> SurvivalGrid {
         let finite = |x: f64| x.is_finite().then_some(x);
         let lowest_edge = land.iter().filter_map(|b| finite(b.0)).fold(0.0, f64::min);
         let y_min = if dynamics.ceiling_clamp {
@@ -178,7 +251,7 @@ impl SurvivalGrid {
         } else {
             vec![(0.0, 1.0)]
         };
-        let mut grid = SurvivalGrid {
+        SurvivalGrid {
             dynamics,
             flap_nodes,
             y_min,
@@ -189,9 +262,7 @@ impl SurvivalGrid {
             nv,
             land: land[..land.len().min(kept + 1)].to_vec(),
             values: Vec::new(),
-        };
-        grid.pass(land, kept);
-        grid
+        }
     }
 
     fn height(&self, iy: usize) -> f64 {
@@ -200,25 +271,96 @@ impl SurvivalGrid {
 
     /// Every step's values from the horizon back to now; steps up to `kept` are kept.
     fn pass(&mut self, land: &[(f64, f64)], kept: usize) {
-        let (ny, nv) = (self.ny, self.nv);
-        let Some(&(lo, hi)) = land.last() else {
+        let Some(&last) = land.last() else {
             return;
         };
-        let mut next = vec![0f32; ny * nv];
-        for iv in 0..nv {
-            for iy in 0..ny {
+        let h = land.len() - 1;
+        let mut stored = vec![Vec::new(); h.min(kept + 1)];
+        self.sweep(land, self.terminal(last), h, 0, &mut |t, cur| {
+            if t < stored.len() {
+                stored[t] = cur.to_vec();
+            }
+        });
+        self.values = stored;
+    }
+
+    /// The pass of [`SurvivalGrid::expecting`]: one sweep per gap of `unseen` back to the step
+    /// it appears, their values there weighted by the gaps' chances, then one sweep on to now.
+    /// The steps after the pipe do not depend on its gap: one sweep serves every gap there.
+    /// Kept steps after the appearance hold the weighted values.
+    fn pass_expecting(&mut self, land: &[(f64, f64)], unseen: &UnseenGap, kept: usize) {
+        let h = land.len() - 1;
+        let appears = unseen.appears.clamp(1, h);
+        let mut stored = vec![Vec::new(); h.min(kept + 1)];
+        let after = unseen.steps.end.max(appears);
+        let shared = (after < h).then(|| {
+            self.sweep(land, self.terminal(land[h]), h, after, &mut |t, cur| {
+                if t < stored.len() {
+                    stored[t] = cur.to_vec();
+                }
+            })
+        });
+        let mut at_appearance = vec![0f32; self.ny * self.nv];
+        let mut own = land.to_vec();
+        for &((lo, hi), w) in &unseen.gaps {
+            for t in unseen.steps.clone().filter(|&t| t < land.len()) {
+                own[t] = (land[t].0.max(lo), land[t].1.min(hi));
+            }
+            let (from, next) = match &shared {
+                Some(values) => (after, values.clone()),
+                None => (h, self.terminal(own[h])),
+            };
+            let values = self.sweep(&own, next, from, appears, &mut |t, cur| {
+                if t < stored.len() {
+                    let acc = &mut stored[t];
+                    acc.resize(cur.len(), 0.0);
+                    acc.iter_mut().zip(cur).for_each(|(a, c)| *a += w * c);
+                }
+            });
+            at_appearance
+                .iter_mut()
+                .zip(&values)
+                .for_each(|(a, v)| *a += w * v);
+        }
+        self.sweep(land, at_appearance, appears, 0, &mut |t, cur| {
+            if t < appears && t < stored.len() {
+                stored[t] = cur.to_vec();
+            }
+        });
+        self.values = stored;
+    }
+
+    /// Values at step `h` of a horizon that ends there: 1 inside its band, 0 outside.
+    fn terminal(&self, (lo, hi): (f64, f64)) -> Vec<f32> {
+        let mut values = vec![0f32; self.ny * self.nv];
+        for iv in 0..self.nv {
+            for iy in 0..self.ny {
                 let y = self.height(iy);
-                next[iv * ny + iy] = f32::from(lo <= y && y <= hi);
+                values[iv * self.ny + iy] = f32::from(lo <= y && y <= hi);
             }
         }
+        values
+    }
+
+    /// Steps the values `next` of step `from` back to step `to` through `land`, handing each
+    /// step's values to `keep` (step `to`'s too, where it is before `from`), and returns step
+    /// `to`'s.
+    fn sweep(
+        &self,
+        land: &[(f64, f64)],
+        mut next: Vec<f32>,
+        from: usize,
+        to: usize,
+        keep: &mut dyn FnMut(usize, &[f32]),
+    ) -> Vec<f32> {
+        let (ny, nv) = (self.ny, self.nv);
         let mut cur = vec![0f32; ny * nv];
         let mut flap_row = vec![0f32; ny];
         let mut row = vec![0f32; ny];
         let mut flap_add = vec![0f32; ny];
         let mut mixed = Vec::with_capacity(ny + 1);
-        let mut stored: Vec<Vec<f32>> = Vec::new();
         let d = self.dynamics;
-        for t in (0..land.len() - 1).rev() {
+        for t in (to..from).rev() {
             let (lo, hi) = land[t];
             // The rows alive at t: heights inside the band (the rest is a crash: 0).
             let first = ((lo - self.y_min) / self.dy).ceil().max(0.0) as usize;
@@ -261,13 +403,10 @@ impl SurvivalGrid {
                     }
                 }
             }
-            if t <= kept {
-                stored.push(cur.clone());
-            }
+            keep(t, &cur);
             std::mem::swap(&mut next, &mut cur);
         }
-        stored.reverse();
-        self.values = stored;
+        next
     }
 
     /// Adds `w` × the value at step t+1 (`next`) of the bird that moves with velocity `v`
@@ -591,5 +730,71 @@ mod tests {
         let open = SurvivalGrid::new(&land, dynamics(0.1), 2);
         assert!(clamped.chances(0, 2.0, 0.0).unwrap()[1] > 0.999);
         assert!(open.chances(0, 2.0, 0.0).unwrap()[1] < 1e-6);
+    }
+
+    #[test]
+    fn gaps_seen_become_nodes_weighted_by_how_often_they_were_seen() {
+        let few = gap_top_nodes(&[110.0, 100.0, 110.0, f64::NAN, 130.0]);
+        assert_eq!(few, vec![(100.0, 0.25), (110.0, 0.5), (130.0, 0.25)]);
+        assert!(gap_top_nodes(&[]).is_empty());
+        // Many distinct tops: the medians of equal runs, each an eighth.
+        let tops: Vec<f64> = (0..80).map(f64::from).collect();
+        let many = gap_top_nodes(&tops);
+        assert_eq!(many.len(), MAX_UNSEEN_GAPS);
+        assert!(many.iter().all(|&(_, w)| (w - 0.125).abs() < 1e-6));
+        assert_eq!(many[0].0, 5.0);
+        assert_eq!(many[7].0, 75.0);
+    }
+
+    /// Open sky over a ground at 300, and a pipe at steps 18..25 whose gap is not known.
+    fn unseen_pipe(gaps: Vec<((f64, f64), f32)>) -> (Vec<(f64, f64)>, UnseenGap) {
+        let land = vec![(f64::NEG_INFINITY, 300.0); 40];
+        let unseen = UnseenGap {
+            appears: 15,
+            steps: 18..25,
+            gaps,
+        };
+        (land, unseen)
+    }
+
+    #[test]
+    fn with_one_possible_gap_the_expectation_is_the_plain_pass_through_it() {
+        let (land, unseen) = unseen_pipe(vec![((100.0, 150.0), 1.0)]);
+        let mut folded = land.clone();
+        for t in unseen.steps.clone() {
+            folded[t] = (100.0, 150.0);
+        }
+        let plain = SurvivalGrid::new(&folded, dynamics(0.1), 20);
+        let expected = SurvivalGrid::expecting(&land, &unseen, dynamics(0.1), 20);
+        assert_eq!(plain.values, expected.values);
+    }
+
+    #[test]
+    fn a_height_between_two_far_gaps_is_worth_one_of_them_not_both() {
+        // The gap is at the top or at the bottom, equally likely, and is seen 3 frames before
+        // the pipe: too late to cross the 80 px between them. The span of the two calls the
+        // middle safe; a bird waiting at one gap meets it half the time.
+        let gaps = vec![((0.0, 80.0), 0.5), ((160.0, 240.0), 0.5)];
+        let (land, unseen) = unseen_pipe(gaps);
+        let mut spanned = land.clone();
+        for t in unseen.steps.clone() {
+            spanned[t] = (0.0, 240.0);
+        }
+        let span = SurvivalGrid::new(&spanned, dynamics(0.1), 5);
+        let expected = SurvivalGrid::expecting(&land, &unseen, dynamics(0.1), 5);
+        let best = |g: &SurvivalGrid| {
+            let [idle, flap] = g.chances(0, 120.0, 0.0).unwrap();
+            idle.max(flap)
+        };
+        assert!(best(&span) > 0.99, "{}", best(&span));
+        let half = best(&expected);
+        assert!((half - 0.5).abs() < 0.05, "{half}");
+        // Seen early enough, either gap is reached: the expectation is the span's again.
+        let early = UnseenGap {
+            appears: 1,
+            ..unseen
+        };
+        let seen_early = SurvivalGrid::expecting(&land, &early, dynamics(0.1), 5);
+        assert!(best(&seen_early) > 0.99, "{}", best(&seen_early));
     }
 }

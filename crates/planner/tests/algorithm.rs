@@ -1333,3 +1333,41 @@ fn a_new_pipe_calls_for_a_new_survival_pass_even_where_it_shows_where_the_last_o
     }
     assert!(new_pipes >= 4, "{new_pipes} new pipes judged");
 }
+
+#[test]
+fn with_the_expected_gap_and_no_margin_the_action_taken_is_the_likelier_one() {
+    let strict = Options {
+        expect_unseen_gap: true,
+        survival_margin: 0.0,
+        ..Options::improved()
+    };
+    let noisy = Rules {
+        gravity_noise_std: 0.1,
+        flap_noise_std: 0.3,
+        ..Preset::Dqn.rules()
+    };
+    let judged = decisions_of(&noisy, strict);
+    let with_chances: Vec<&Decision> = judged.iter().filter(|d| !d.chances.is_empty()).collect();
+    assert!(
+        with_chances.len() * 10 > judged.len() * 8,
+        "{} of {}",
+        with_chances.len(),
+        judged.len()
+    );
+    for d in &with_chances {
+        assert!(
+            d.chances[d.action] >= d.chances[1 - d.action],
+            "{:?}",
+            d.chances
+        );
+    }
+    // Seeded: the same game again.
+    let actions = |ds: &[Decision]| ds.iter().map(|d| d.action).collect::<Vec<_>>();
+    assert_eq!(actions(&judged), actions(&decisions_of(&noisy, strict)));
+    // A fit without noise runs no pass: the default's game, frame for frame.
+    let exact = Preset::Dqn.rules();
+    assert_eq!(
+        actions(&decisions_of(&exact, Options::improved())),
+        actions(&decisions_of(&exact, strict))
+    );
+}

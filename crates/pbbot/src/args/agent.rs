@@ -127,6 +127,15 @@ pub(crate) struct AgentArgs {
     /// where the other action's is clearly higher (true/false).
     #[arg(long)]
     pub survival_grid: Option<bool>,
+    /// Override: how much more likely to survive, by the survival pass, the other first
+    /// action must be to overrule the sampled choice (a chance in [0, 1]; default 0.01).
+    #[arg(long, value_name = "P")]
+    pub survival_margin: Option<f64>,
+    /// Override: the survival pass takes the chance over the next unseen pipe's gap (the gaps
+    /// seen, known once that pipe is on screen) instead of the span of the gaps seen
+    /// (true/false).
+    #[arg(long)]
+    pub expect_unseen_gap: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -192,6 +201,7 @@ impl AgentArgs {
             .unwrap_or(o.margin_from_first_flap);
         o.terminal_spread = self.terminal_spread.unwrap_or(o.terminal_spread);
         o.survival_grid = self.survival_grid.unwrap_or(o.survival_grid);
+        o.expect_unseen_gap = self.expect_unseen_gap.unwrap_or(o.expect_unseen_gap);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!("--pilot must be a fraction in [0, 1], got {f}");
@@ -230,6 +240,12 @@ impl AgentArgs {
                 bail!("--clearance must be a number in [0, 10], got {z}");
             }
             o.clearance = z;
+        }
+        if let Some(p) = self.survival_margin {
+            if !(p.is_finite() && (0.0..=1.0).contains(&p)) {
+                bail!("--survival-margin must be a chance in [0, 1], got {p}");
+            }
+            o.survival_margin = p;
         }
         if let Some(k) = self.noise_draws {
             if k > 1024 {
@@ -353,6 +369,8 @@ impl AgentArgs {
             margin_from_first_flap: None,
             terminal_spread: None,
             survival_grid: None,
+            survival_margin: None,
+            expect_unseen_gap: None,
             round: None,
             parallel_samples: false,
         }

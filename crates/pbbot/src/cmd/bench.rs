@@ -37,6 +37,9 @@ struct Report {
     /// Survival passes per second (`--survival-grid true`) over the mid-game world with
     /// gravity's noise, one core; one pass serves up to 40 decisions.
     survival_passes_per_s: f64,
+    /// The same passes taking the chance over the next unseen pipe's gap
+    /// (`--expect-unseen-gap true`: a sweep per gap seen, up to 8), measured in the same run.
+    survival_passes_per_s_expecting: f64,
     /// Median of single-stack CNN forward passes (batch 1), milliseconds.
     prior_forward_ms: f64,
     /// Training throughput of the CNN (batch 32, Adam), pairs per second.
@@ -170,13 +173,20 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         horizon_cap: improved.horizon_cap + REPASS_FRAMES,
         ..improved
     };
-    let noisy_world = FlappySim::new(&noisy_observer, &noisy_obs, &longer);
     let passes = scaled(20.0);
-    let survival_passes_per_s = rate(a.repeats, || {
-        for _ in 0..passes {
-            black_box(noisy_world.survival_grid(noisy_observer.model(), REPASS_FRAMES + 1));
-        }
-        passes
+    let pass_rate = |opts: &Options| {
+        let world = FlappySim::new(&noisy_observer, &noisy_obs, opts);
+        rate(a.repeats, || {
+            for _ in 0..passes {
+                black_box(world.survival_grid(noisy_observer.model(), REPASS_FRAMES + 1));
+            }
+            passes
+        })
+    };
+    let survival_passes_per_s = pass_rate(&longer);
+    let survival_passes_per_s_expecting = pass_rate(&Options {
+        expect_unseen_gap: true,
+        ..longer
     });
     let (prior_forward_ms, prior_train_samples_per_s) = prior_speed(a.repeats, a.scale);
     let report = Report {
@@ -191,6 +201,7 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         world_builds_per_s_viability,
         rollout_steps_per_s_viability,
         survival_passes_per_s,
+        survival_passes_per_s_expecting,
         prior_forward_ms,
         prior_train_samples_per_s,
         cores,
@@ -242,6 +253,10 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         println!(
             "survival passes/s (1 core)           {:>14.1}",
             report.survival_passes_per_s
+        );
+        println!(
+            "  the same, expecting the unseen gap  {:>14.1}",
+            report.survival_passes_per_s_expecting
         );
         println!(
             "CNN prior forward (batch 1), ms       {:>14.3}",
