@@ -1225,6 +1225,19 @@ fn decisions_of(rules: &Rules, opts: Options) -> Vec<Decision> {
     log.lock().unwrap().clone()
 }
 
+/// The decisions of a noisy game that carry the survival pass's chances, checking that once
+/// the fit has measured the noise (all but the first frames) every decision is judged.
+fn judged_by_the_pass(decisions: &[Decision]) -> Vec<&Decision> {
+    let judged: Vec<&Decision> = decisions.iter().filter(|d| !d.chances.is_empty()).collect();
+    assert!(
+        judged.len() * 10 > decisions.len() * 8,
+        "{} of {}",
+        judged.len(),
+        decisions.len()
+    );
+    judged
+}
+
 #[test]
 fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
     let with = Options {
@@ -1236,14 +1249,7 @@ fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
         ..Preset::Dqn.rules()
     };
     let judged = decisions_of(&noisy, with);
-    let with_chances: Vec<&Decision> = judged.iter().filter(|d| !d.chances.is_empty()).collect();
-    // Once the fit has measured gravity's noise, every decision is judged.
-    assert!(
-        with_chances.len() * 10 > judged.len() * 8,
-        "{} of {}",
-        with_chances.len(),
-        judged.len()
-    );
+    let with_chances = judged_by_the_pass(&judged);
     for d in &with_chances {
         assert!(
             d.chances.iter().all(|c| (-1e-6..=1.0 + 1e-6).contains(c)),
@@ -1347,13 +1353,7 @@ fn with_the_expected_gap_and_no_margin_the_action_taken_is_the_likelier_one() {
         ..Preset::Dqn.rules()
     };
     let judged = decisions_of(&noisy, strict);
-    let with_chances: Vec<&Decision> = judged.iter().filter(|d| !d.chances.is_empty()).collect();
-    assert!(
-        with_chances.len() * 10 > judged.len() * 8,
-        "{} of {}",
-        with_chances.len(),
-        judged.len()
-    );
+    let with_chances = judged_by_the_pass(&judged);
     for d in &with_chances {
         assert!(
             d.chances[d.action] >= d.chances[1 - d.action],
