@@ -369,12 +369,13 @@ impl SurvivalGrid {
             } else {
                 ny as isize - 1
             };
-            cur.fill(0.0);
-            if (first as isize) <= last {
+            if (first as isize) > last {
+                cur.fill(0.0);
+            } else {
                 let last = last as usize;
                 if d.flap_sets {
                     // A set flap leaves the same velocity whatever the bird's: one row.
-                    flap_row.fill(0.0);
+                    flap_row[first..=last].fill(0.0);
                     for &(z, w) in &self.flap_nodes {
                         let v = d.flap + d.flap_sd * z;
                         self.accumulate(&next, v, w, first, last, &mut flap_row, &mut mixed);
@@ -382,7 +383,7 @@ impl SurvivalGrid {
                 }
                 for iv in 0..nv {
                     let v = self.v_min + iv as f64 * self.dv;
-                    row.fill(0.0);
+                    row[first..=last].fill(0.0);
                     for &(z, w) in nodes(d.gravity_sd) {
                         let idle = (v + d.gravity + d.gravity_sd * z).min(d.max_fall);
                         self.accumulate(&next, idle, w, first, last, &mut row, &mut mixed);
@@ -390,16 +391,24 @@ impl SurvivalGrid {
                     let flap = if d.flap_sets {
                         &flap_row
                     } else {
-                        flap_add.fill(0.0);
+                        flap_add[first..=last].fill(0.0);
                         for &(z, w) in &self.flap_nodes {
                             let v = v + d.flap + d.flap_sd * z;
                             self.accumulate(&next, v, w, first, last, &mut flap_add, &mut mixed);
                         }
                         &flap_add
                     };
+                    // Rows outside the band are a crash; the band's are written whole, as
+                    // slices, so the loop vectorises (indexed, it ran a cell at a time).
                     let out = &mut cur[iv * ny..(iv + 1) * ny];
-                    for iy in first..=last {
-                        out[iy] = row[iy].max(flap[iy]);
+                    out[..first].fill(0.0);
+                    out[last + 1..].fill(0.0);
+                    for ((o, idle), flap) in out[first..=last]
+                        .iter_mut()
+                        .zip(&row[first..=last])
+                        .zip(&flap[first..=last])
+                    {
+                        *o = idle.max(*flap);
                     }
                 }
             }
