@@ -348,6 +348,40 @@ impl SurvivalGrid {
     fn sweep(
         &self,
         land: &[(f64, f64)],
+        next: Vec<f32>,
+        from: usize,
+        to: usize,
+        keep: &mut dyn FnMut(usize, &[f32]),
+    ) -> Vec<f32> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has just been found to run AVX2.
+            return unsafe { self.sweep_avx2(land, next, from, to, keep) };
+        }
+        self.sweep_body(land, next, from, to, keep)
+    }
+
+    /// [`SurvivalGrid::sweep`] compiled for AVX2: the rows' arithmetic runs eight cells at a
+    /// time instead of four. The operations and their order are the same (no fused
+    /// multiply-adds), so the values are too.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn sweep_avx2(
+        &self,
+        land: &[(f64, f64)],
+        next: Vec<f32>,
+        from: usize,
+        to: usize,
+        keep: &mut dyn FnMut(usize, &[f32]),
+    ) -> Vec<f32> {
+        self.sweep_body(land, next, from, to, keep)
+    }
+
+    /// [`SurvivalGrid::sweep`]'s work, inlined into each build of it.
+    #[inline(always)]
+    fn sweep_body(
+        &self,
+        land: &[(f64, f64)],
         mut next: Vec<f32>,
         from: usize,
         to: usize,
@@ -421,6 +455,7 @@ impl SurvivalGrid {
     /// Adds `w` × the value at step t+1 (`next`) of the bird that moves with velocity `v`
     /// from each height of rows `first ..= last` into `out` (`mixed`: room for a row).
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn accumulate(
         &self,
         next: &[f32],
@@ -739,6 +774,37 @@ mod tests {
         let open = SurvivalGrid::new(&land, dynamics(0.1), 2);
         assert!(clamped.chances(0, 2.0, 0.0).unwrap()[1] > 0.999);
         assert!(open.chances(0, 2.0, 0.0).unwrap()[1] < 1e-6);
+    }
+
+    #[test]
+    fn the_sweep_this_cpu_runs_gives_the_portable_builds_values_to_the_bit() {
+        // A pipe's gap between open sky, noisy gravity and a noisy flap of each kind: the
+        // AVX2 build (where the CPU has it) must compute what every other machine does.
+        let mut land = vec![(f64::NEG_INFINITY, 300.0); 40];
+        for band in &mut land[18..25] {
+            *band = (100.0, 190.0);
+        }
+        for flap_sets in [true, false] {
+            let noisy = NoisyDynamics {
+                flap_sd: 0.3,
+                flap_sets,
+                ..dynamics(0.1)
+            };
+            let grid = SurvivalGrid::sized(&land, noisy, 39);
+            let (mut dispatched, mut portable) = (Vec::new(), Vec::new());
+            let last = grid.terminal(land[39]);
+            let a = grid.sweep(&land, last.clone(), 39, 0, &mut |_, v| {
+                dispatched.push(v.to_vec())
+            });
+            let b = grid.sweep_body(&land, last, 39, 0, &mut |_, v| portable.push(v.to_vec()));
+            assert_eq!(dispatched.len(), 39);
+            let bits =
+                |v: &[Vec<f32>]| -> Vec<u32> { v.iter().flatten().map(|x| x.to_bits()).collect() };
+            assert_eq!(bits(&dispatched), bits(&portable), "flap_sets {flap_sets}");
+            assert_eq!(bits(&[a]), bits(&[b]));
+            // Not a grid of zeros or ones: the noise leaves chances in between.
+            assert!(dispatched.iter().flatten().any(|&x| x > 0.01 && x < 0.99));
+        }
     }
 
     #[test]
