@@ -140,6 +140,10 @@ pub struct FittedModel {
     pub newest_pipe_x: Option<f64>,
     /// Horizontal distance between consecutive pipes.
     pub pipe_spacing: Estimate,
+    /// A pipe is listed (and its gap known) once its left edge is left of this x: the
+    /// screen's right edge, unless where new pipes were first seen says otherwise (a game
+    /// that lists pipes before they are drawn, or only once they are wholly on screen).
+    pub pipe_reveal_x: f64,
     /// Gap tops of every distinct pipe seen (the empirical distribution for unseen pipes).
     pub gap_tops: Vec<f64>,
     /// Vertical gap size, from the latest pipe seen.
@@ -246,6 +250,12 @@ impl fmt::Display for FittedModel {
         writeln!(f, "top of the screen      {ceiling}")?;
         writeln!(f, "pipe speed             {}", self.pipe_speed)?;
         writeln!(f, "pipe spacing           {}", self.pipe_spacing)?;
+        let edge = if self.pipe_reveal_x == self.screen_width {
+            " (the screen's right edge)"
+        } else {
+            ""
+        };
+        writeln!(f, "pipes listed left of   {:.3}{edge}", self.pipe_reveal_x)?;
         let mut tops = self.gap_tops.clone();
         tops.sort_by(f64::total_cmp);
         tops.dedup();
@@ -303,6 +313,7 @@ pub(crate) fn default_model() -> FittedModel {
         pipe_speed: Estimate::default_value(4.0, 0.0),
         newest_pipe_x: None,
         pipe_spacing: Estimate::default_value(150.0, 0.0),
+        pipe_reveal_x: 288.0,
         gap_tops: Vec::new(),
         gap_size: 100.0,
         pipe_width: 50.0,

@@ -45,6 +45,12 @@ pub struct Observer {
     speed_samples: VecDeque<f64>,
     spacing_samples: VecDeque<f64>,
     gap_tops: Vec<f64>,
+    /// Where new pipes were first listed: a pipe is listed once its x is left of some line
+    /// R, so R is right of every x at which a pipe was first seen (the largest is kept here)
+    /// and at most one pipe step right of each (the smallest x + speed, in `reveal_by`).
+    reveal_after: f64,
+    /// See `reveal_after`.
+    reveal_by: f64,
     model: FittedModel,
 }
 
@@ -71,6 +77,8 @@ impl Observer {
             speed_samples: VecDeque::with_capacity(HISTORY),
             spacing_samples: VecDeque::with_capacity(HISTORY),
             gap_tops: Vec::new(),
+            reveal_after: f64::NEG_INFINITY,
+            reveal_by: f64::INFINITY,
             model: default_model(),
         }
     }
@@ -226,6 +234,12 @@ impl Observer {
                 Some(q) => push_bounded(&mut self.speed_samples, q.x - p.x),
                 None => {
                     let rightmost = prev.pipes().iter().map(|q| q.x).fold(f64::MIN, f64::max);
+                    if p.x > rightmost {
+                        self.reveal_after = self.reveal_after.max(p.x);
+                        if let Some(speed) = mean(&self.speed_samples) {
+                            self.reveal_by = self.reveal_by.min(p.x + speed);
+                        }
+                    }
                     // Only a pipe with both halves tells where gaps lie.
                     if p.x > rightmost && p.gap_top.is_finite() && p.gap_bottom.is_finite() {
                         if self.gap_tops.len() == HISTORY {
@@ -242,11 +256,7 @@ impl Observer {
         // Where the newest pipe is now: on screen, or one pipe-speed further left each frame
         // since it left. A new pipe behind it gives a spacing sample even when only one pipe
         // is ever on screen (pairs on screen give theirs above).
-        let speed = if self.speed_samples.is_empty() {
-            None
-        } else {
-            Some(self.speed_samples.iter().sum::<f64>() / self.speed_samples.len() as f64)
-        };
+        let speed = mean(&self.speed_samples);
         let newest_on_screen = obs.pipes().last().copied();
         self.newest = match (self.newest, newest_on_screen) {
             (Some((x, gap)), Some(p)) if p.gap_top == gap && p.x <= x + 1e-9 => Some((p.x, gap)),
@@ -422,6 +432,16 @@ impl Observer {
             Ceiling::Unknown
         };
         m.newest_pipe_x = self.newest.map(|(x, _)| x);
+        // The screen's right edge, as in most games, unless where new pipes were first seen
+        // rules it out; then the leftmost line the sightings allow (a pipe counted as
+        // unknown a frame too long is the cautious error). A small tolerance absorbs the
+        // speed estimate's rounding.
+        let (after, by, edge) = (self.reveal_after, self.reveal_by, m.screen_width);
+        m.pipe_reveal_x = if after.is_finite() && !(after < edge && edge <= by + 1e-6) {
+            after.min(by)
+        } else {
+            edge
+        };
 
         match Estimate::from_samples(self.speed_samples.iter().copied()) {
             Some(s) => m.pipe_speed = s,
@@ -444,6 +464,11 @@ impl Observer {
         m.defaults_in_use = in_default;
         self.model = m;
     }
+}
+
+/// The mean of `samples`, None for none.
+fn mean(samples: &VecDeque<f64>) -> Option<f64> {
+    (!samples.is_empty()).then(|| samples.iter().sum::<f64>() / samples.len() as f64)
 }
 
 /// What the moves `j` frames after a flap (with no flap since) say about a path through j.

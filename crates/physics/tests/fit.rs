@@ -283,6 +283,70 @@ fn a_thrust_is_fitted_as_adding() {
     close("thrust", m.flap.gamma.mean, -7.0, 1e-9);
 }
 
+/// The default rules seen through a game that lists pipes differently: `listed(obs)` is
+/// what the observer is shown of each frame.
+fn observe_listed(
+    rules: Rules,
+    listed: impl Fn(&flappy::Observation) -> flappy::Observation,
+) -> Observer {
+    let mut env = Env::new(rules, Limits::default());
+    let (mut obs, _) = env.reset(3);
+    let mut observer = Observer::new();
+    observer.new_game(&listed(&obs));
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    for t in 0..1500 {
+        let action = if obs.bird.y > 0.5 * obs.ground_y && rng.random_bool(0.4) {
+            Action::Flap
+        } else {
+            Action::Idle
+        };
+        let step = env.step(action);
+        observer.observe(action.index(), &listed(&step.obs));
+        obs = step.obs;
+        if step.terminated || step.truncated {
+            (obs, _) = env.reset(3 + t as u64);
+            observer.new_game(&listed(&obs));
+        }
+    }
+    observer
+}
+
+#[test]
+fn where_new_pipes_are_first_listed_is_learned() {
+    let rules = Preset::Dqn.rules();
+    let (edge, speed, width) = (rules.screen_width, rules.pipe_speed, rules.pipe_width);
+    // Our game lists a pipe once its left edge is on screen: the fit keeps the edge exactly,
+    // whatever the pipes' speed, spacing or way of coming back.
+    let fast = Rules {
+        pipe_speed: 5.0,
+        ..Preset::Dqn.rules()
+    };
+    for rules in Preset::ALL.map(Preset::rules).into_iter().chain([fast]) {
+        let m = observe_listed(rules.clone(), |o| *o).model().clone();
+        assert!(m.defaults_in_use.iter().all(|d| *d != "pipe_speed"), "{m}");
+        assert_eq!(m.pipe_reveal_x, rules.screen_width, "{rules:?}");
+    }
+    // A game that lists pipes 40 px before the screen (drawn) ends: pipes appear at x < 288
+    // on a screen 248 wide.
+    let early = observe_listed(rules.clone(), |o| {
+        flappy::Observation::new(o.bird, o.pipes(), o.ground_y, edge - 40.0, o.screen_height)
+    });
+    let r = early.model().pipe_reveal_x;
+    assert!(r > edge - speed && r <= edge, "early: {r}");
+    // One that lists a pipe only once it is wholly on screen.
+    let late = observe_listed(rules, |o| {
+        let shown: Vec<_> = o
+            .pipes()
+            .iter()
+            .copied()
+            .filter(|p| p.x + p.width < edge)
+            .collect();
+        flappy::Observation::new(o.bird, &shown, o.ground_y, edge, o.screen_height)
+    });
+    let r = late.model().pipe_reveal_x;
+    assert!(r > edge - width - speed && r <= edge - width, "late: {r}");
+}
+
 #[test]
 fn spacing_is_learned_when_only_one_pipe_is_ever_on_screen() {
     let rules = Preset::SlowWide.rules();

@@ -570,8 +570,9 @@ impl FlappySim {
                 let mut steps = (1..n).filter(|&t| overlaps(x0, t));
                 if let Some(first) = steps.next() {
                     let end = steps.next_back().unwrap_or(first) + 1;
-                    // The first step at which its left edge is on screen.
-                    let appears = ((x0 - obs.screen_width) / speed).floor() + 1.0;
+                    // The first step at which the game lists it (its left edge on screen,
+                    // in most games).
+                    let appears = ((x0 - model.pipe_reveal_x) / speed).floor() + 1.0;
                     next_unseen = Some((appears.clamp(1.0, n as f64) as usize, first..end));
                 }
             }
@@ -1144,6 +1145,52 @@ mod tests {
             })
             .collect();
         (pass(false), pass(true), states)
+    }
+
+    #[test]
+    fn a_game_that_lists_pipes_later_reveals_the_next_gap_later_to_the_pass() {
+        // The same noisy game, seen as is and through a game that lists a pipe only once it
+        // is wholly on screen: the next pipe's gap is known a pipe width later.
+        let rules = flappy::Rules {
+            gravity_noise_std: 0.1,
+            ..flappy::Preset::Dqn.rules()
+        };
+        let (edge, speed, width) = (rules.screen_width, rules.pipe_speed, rules.pipe_width);
+        let late = |o: &Observation| {
+            let shown: Vec<_> = o
+                .pipes()
+                .iter()
+                .copied()
+                .filter(|p| p.x + p.width < edge)
+                .collect();
+            Observation::new(o.bird, &shown, o.ground_y, edge, o.screen_height)
+        };
+        let appears = |listed: &dyn Fn(&Observation) -> Observation| {
+            let mut env = flappy::Env::new(rules.clone(), flappy::Limits::default());
+            let (mut obs, _) = env.reset(5);
+            let mut observer = Observer::new();
+            observer.new_game(&listed(&obs));
+            for _ in 0..200 {
+                let a = flappy::agents::hover(&obs);
+                obs = env.step(a).obs;
+                observer.observe(a.index(), &listed(&obs));
+            }
+            let opts = Options {
+                expect_unseen_gap: true,
+                ..Options::improved()
+            };
+            let sim = FlappySim::new(&observer, &listed(&obs), &opts);
+            (
+                observer.model().pipe_reveal_x,
+                sim.next_unseen.expect("a pipe to come").appears,
+            )
+        };
+        let (edge_seen, on_screen) = appears(&|o| *o);
+        let (line, wholly) = appears(&late);
+        assert_eq!(edge_seen, edge);
+        assert!(line <= edge - width, "{line}");
+        let later = wholly as f64 - on_screen as f64;
+        assert!((later - width / speed).abs() <= 1.0, "{on_screen} {wholly}");
     }
 
     #[test]

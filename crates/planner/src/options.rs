@@ -226,10 +226,11 @@ pub struct Options {
     pub survival_margin: f64,
     /// The survival pass ([`Options::survival_grid`]) takes the chance over where the next
     /// pipe not yet on screen will have its gap (the gaps seen, as often as they were seen),
-    /// known from the frame that pipe comes on screen, so a bird is judged by how well it can
-    /// meet any of them once seen. false = the pass lets the bird anywhere in the span of the
-    /// gaps seen there, which is optimistic: a height inside one gap and outside another
-    /// counts as safe. Options saved before it existed read as false.
+    /// known from the frame the game lists that pipe (where the fit saw new pipes appear:
+    /// `FittedModel::pipe_reveal_x`), so a bird is judged by how well it can meet any of
+    /// them once seen. false = the pass lets the bird anywhere in the span of the gaps seen
+    /// there, which is optimistic: a height inside one gap and outside another counts as
+    /// safe. Options saved before it existed read as false.
     #[serde(default)]
     pub expect_unseen_gap: bool,
 }

@@ -131,7 +131,7 @@ impl NoisyDynamics {
 /// ([`SurvivalGrid::expecting`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct UnseenGap {
-    /// The step at which it comes on screen, so its gap is known from then on.
+    /// The step at which the game lists it, so its gap is known from then on.
     pub appears: usize,
     /// The steps at which it overlaps the bird.
     pub steps: std::ops::Range<usize>,
