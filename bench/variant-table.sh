@@ -6,11 +6,15 @@
 # Usage: bash bench/variant-table.sh [PRESET ...]   (default: path-flap thrust slow-wide)
 # Environment: GAMES (20), SAMPLES (1024), PBBOT (target/release/pbbot); EPS=ms plays the
 # wall-clock budget instead (rows <preset>-eps<ms>-cap<cap>; give each game a core);
-# WORKERS=n WORKER=i plays only games k with k mod n = i, so n copies share the cores.
+# WORKERS=n WORKER=i plays only games k with k mod n = i, so n copies share the cores;
+# FLAGS="..." adds planner flags to every game and TAG=name appends -name to the row
+# (e.g. FLAGS="--viability true" TAG=viability).
 # `python3 bench/long_games.py results/variants` prints the table.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${PBBOT:-target/release/pbbot}
+read -r -a flags <<< "${FLAGS:-}"
+tag=${TAG:+-$TAG}
 games=${GAMES:-20}
 samples=${SAMPLES:-1024}
 presets=("$@")
@@ -19,9 +23,9 @@ for preset in "${presets[@]}"; do
   cap=1000
   [ "$preset" = slow-wide ] && cap=100
   if [ -n "${EPS:-}" ]; then
-    budget=(--budget-ms "$EPS") dir=results/variants/$preset-eps$EPS-cap$cap
+    budget=(--budget-ms "$EPS") dir=results/variants/$preset-eps$EPS-cap$cap$tag
   else
-    budget=(--budget-samples "$samples") dir=results/variants/$preset-n$samples-cap$cap
+    budget=(--budget-samples "$samples") dir=results/variants/$preset-n$samples-cap$cap$tag
   fi
   mkdir -p "$dir"
   for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
@@ -29,6 +33,7 @@ for preset in "${presets[@]}"; do
     [ -s "$file" ] && continue
     echo "== $preset game $k"
     "$bin" eval --preset "$preset" --agent pb-uniform "${budget[@]}" --games 1 \
-      --first-game "$k" --seed 0 --max-score "$cap" --threads 1 --json --out "$file" >/dev/null
+      --first-game "$k" --seed 0 --max-score "$cap" --threads 1 "${flags[@]}" --json \
+      --out "$file" >/dev/null
   done
 done
