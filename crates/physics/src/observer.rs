@@ -234,14 +234,15 @@ impl Observer {
                 Some(q) => push_bounded(&mut self.speed_samples, q.x - p.x),
                 None => {
                     let rightmost = prev.pipes().iter().map(|q| q.x).fold(f64::MIN, f64::max);
-                    if p.x > rightmost {
-                        self.reveal_after = self.reveal_after.max(p.x);
-                        if let Some(speed) = mean(&self.speed_samples) {
-                            self.reveal_by = self.reveal_by.min(p.x + speed);
-                        }
+                    if p.x <= rightmost {
+                        continue;
+                    }
+                    self.reveal_after = self.reveal_after.max(p.x);
+                    if let Some(speed) = mean(&self.speed_samples) {
+                        self.reveal_by = self.reveal_by.min(p.x + speed);
                     }
                     // Only a pipe with both halves tells where gaps lie.
-                    if p.x > rightmost && p.gap_top.is_finite() && p.gap_bottom.is_finite() {
+                    if p.gap_top.is_finite() && p.gap_bottom.is_finite() {
                         if self.gap_tops.len() == HISTORY {
                             self.gap_tops.remove(0);
                         }

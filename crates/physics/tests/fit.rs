@@ -11,20 +11,32 @@ fn observe_with(
     rules: Rules,
     frames: usize,
     seed: u64,
+    controller: impl FnMut(&flappy::Observation) -> Action,
+) -> Observer {
+    observe_listed_with(rules, frames, seed, controller, |o| *o)
+}
+
+/// [`observe_with`] through a game that lists pipes differently: `listed(obs)` is what the
+/// observer is shown of each frame.
+fn observe_listed_with(
+    rules: Rules,
+    frames: usize,
+    seed: u64,
     mut controller: impl FnMut(&flappy::Observation) -> Action,
+    listed: impl Fn(&flappy::Observation) -> flappy::Observation,
 ) -> Observer {
     let mut env = Env::new(rules, Limits::default());
     let (mut obs, _) = env.reset(seed);
     let mut observer = Observer::new();
-    observer.new_game(&obs);
+    observer.new_game(&listed(&obs));
     for t in 0..frames {
         let action = controller(&obs);
         let step = env.step(action);
-        observer.observe(action.index(), &step.obs);
+        observer.observe(action.index(), &listed(&step.obs));
         obs = step.obs;
         if step.terminated || step.truncated {
             (obs, _) = env.reset(seed + t as u64);
-            observer.new_game(&obs);
+            observer.new_game(&listed(&obs));
         }
     }
     observer
@@ -283,32 +295,20 @@ fn a_thrust_is_fitted_as_adding() {
     close("thrust", m.flap.gamma.mean, -7.0, 1e-9);
 }
 
-/// The default rules seen through a game that lists pipes differently: `listed(obs)` is
-/// what the observer is shown of each frame.
+/// 1500 frames of `rules` seen through `listed`, flapping at random in the lower half.
 fn observe_listed(
     rules: Rules,
     listed: impl Fn(&flappy::Observation) -> flappy::Observation,
 ) -> Observer {
-    let mut env = Env::new(rules, Limits::default());
-    let (mut obs, _) = env.reset(3);
-    let mut observer = Observer::new();
-    observer.new_game(&listed(&obs));
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-    for t in 0..1500 {
-        let action = if obs.bird.y > 0.5 * obs.ground_y && rng.random_bool(0.4) {
+    let controller = move |obs: &flappy::Observation| {
+        if obs.bird.y > 0.5 * obs.ground_y && rng.random_bool(0.4) {
             Action::Flap
         } else {
             Action::Idle
-        };
-        let step = env.step(action);
-        observer.observe(action.index(), &listed(&step.obs));
-        obs = step.obs;
-        if step.terminated || step.truncated {
-            (obs, _) = env.reset(3 + t as u64);
-            observer.new_game(&listed(&obs));
         }
-    }
-    observer
+    };
+    observe_listed_with(rules, 1500, 3, controller, listed)
 }
 
 #[test]
