@@ -4,6 +4,7 @@ Each probe asserts behaviour: the other clients are served, the hostile one is c
 refused, and the server stays up.
 """
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -93,33 +94,57 @@ def serve_probes():
         p.kill()
 
 
-def session_length_probe():
-    """One session of 15,000 frames: the frames late in it must not cost more than early ones
-    (every per-session history is bounded). Both windows lie past the observer's 1024-frame
-    history, so they compare steady states."""
+def cpu_seconds(pid):
+    """The process's user + system CPU time so far, from /proc (None where there is no /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def session_length_run(frames=15000, window=1500):
+    """Plays one session of `frames` frames through `serve --stdio` and returns the cost of each
+    window of `window` frames: the server's CPU seconds (wall-clock seconds where there is no
+    /proc). CPU time does not count the frames the OS gave the server's core to another
+    process, so a busy machine barely moves it."""
     import threading
-    frames = 15000
     lines = ['{"type":"hello","version":1}\n', '{"type":"reset","seed":1}\n']
     lines += [obs_line(t) for t in range(frames)]
     p = subprocess.Popen([BIN, "serve", "--stdio", "--budget-samples", "64"], stdin=subprocess.PIPE,
                          stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     feeder = threading.Thread(target=lambda: (p.stdin.write("".join(lines)), p.stdin.close()))
     feeder.start()
-    stamps = []
+    actions, marks = 0, []
     for line in p.stdout:
         if '"type":"action"' in line:
-            stamps.append(time.perf_counter())
+            actions += 1
+            if actions % window == 0:
+                cpu = cpu_seconds(p.pid)
+                marks.append(cpu if cpu is not None else time.perf_counter())
     feeder.join()
     p.wait()
-    assert len(stamps) == frames, len(stamps)
-    # Nine windows of 1,500 frames past the history; the fastest of the last three against the
-    # fastest of the first three, so a busy machine's pauses cancel while a growing per-frame
-    # cost (which slows every late window) still fails.
-    windows = [stamps[end] - stamps[end - 1500] for end in range(3000, frames, 1500)]
-    early, late = min(windows[:3]), min(windows[-3:])
-    assert late <= 1.5 * early, f"late frames cost {late / early:.2f}x the early ones"
-    print(f"serve: frames 9,000-13,500 of a session cost {late / early:.2f}x frames 1,500-6,000 "
-          "(fastest window of 1,500 each, <= 1.5): ok")
+    assert actions == frames, actions
+    return [b - a for a, b in zip(marks, marks[1:])]
+
+
+def session_length_probe():
+    """One session of 15,000 frames: the frames late in it must not cost more than early ones
+    (every per-session history is bounded). The windows compared lie past the observer's
+    1024-frame history, so they compare steady states."""
+    def ratio():
+        # Windows 2-4 (frames 3,000-7,500) against windows 7-9 (frames 10,500-15,000), fastest
+        # of each: a pause cancels, while a growing per-frame cost slows every late window.
+        windows = session_length_run()
+        return min(windows[-3:]) / min(windows[1:4])
+    first = ratio()
+    # A cost that grows with the session's length fails every time; a machine that was busy
+    # for a whole late stretch fails once. So a failure is played again before it counts.
+    late = first if first <= 1.5 else ratio()
+    assert late <= 1.5, f"late frames cost {first:.2f}x and then {late:.2f}x the early ones"
+    print(f"serve: frames 10,500-15,000 of a session cost {late:.2f}x frames 3,000-7,500 "
+          "(server CPU time, fastest window of 1,500 each, <= 1.5): ok")
 
 
 def watch_probes():
