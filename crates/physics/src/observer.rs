@@ -44,7 +44,8 @@ pub struct Observer {
     newest: Option<(f64, f64)>,
     speed_samples: VecDeque<f64>,
     spacing_samples: VecDeque<f64>,
-    gap_tops: Vec<f64>,
+    /// Gap tops of pipes with both halves, each counted once when it came on screen.
+    gap_tops: VecDeque<f64>,
     /// Where new pipes were first listed: a pipe is listed once its x is left of some line
     /// R, so R is right of every x at which a pipe was first seen (the largest is kept here)
     /// and at most one pipe step right of each (the smallest x + speed, in `reveal_by`).
@@ -76,7 +77,7 @@ impl Observer {
             newest: None,
             speed_samples: VecDeque::with_capacity(HISTORY),
             spacing_samples: VecDeque::with_capacity(HISTORY),
-            gap_tops: Vec::new(),
+            gap_tops: VecDeque::with_capacity(HISTORY),
             reveal_after: f64::NEG_INFINITY,
             reveal_by: f64::INFINITY,
             model: default_model(),
@@ -119,16 +120,18 @@ impl Observer {
     fn observe_first(&mut self, obs: &Observation) {
         self.take_geometry(obs);
         for p in obs.pipes() {
-            if p.gap_top.is_finite() && p.gap_bottom.is_finite() {
-                if self.gap_tops.len() == HISTORY {
-                    self.gap_tops.remove(0);
-                }
-                self.gap_tops.push(p.gap_top);
-            }
+            self.record_gap(p.gap_top, p.gap_bottom);
         }
         self.newest = obs.pipes().last().map(|p| (p.x, p.gap_top));
         self.last = Some(*obs);
         self.refit();
+    }
+
+    /// Counts a new pipe's gap; only a pipe with both halves tells where gaps lie.
+    fn record_gap(&mut self, gap_top: f64, gap_bottom: f64) {
+        if gap_top.is_finite() && gap_bottom.is_finite() {
+            push_bounded(&mut self.gap_tops, gap_top);
+        }
     }
 
     /// Records that `action` (0 idle, 1 flap) was taken on the frame after the previous
@@ -241,13 +244,7 @@ impl Observer {
                     if let Some(speed) = mean(&self.speed_samples) {
                         self.reveal_by = self.reveal_by.min(p.x + speed);
                     }
-                    // Only a pipe with both halves tells where gaps lie.
-                    if p.gap_top.is_finite() && p.gap_bottom.is_finite() {
-                        if self.gap_tops.len() == HISTORY {
-                            self.gap_tops.remove(0);
-                        }
-                        self.gap_tops.push(p.gap_top);
-                    }
+                    self.record_gap(p.gap_top, p.gap_bottom);
                 }
             }
         }
@@ -461,7 +458,8 @@ impl Observer {
         if self.gap_tops.is_empty() {
             in_default.push("gap_tops");
         }
-        m.gap_tops.clone_from(&self.gap_tops);
+        m.gap_tops.clear();
+        m.gap_tops.extend(&self.gap_tops);
         m.defaults_in_use = in_default;
         self.model = m;
     }
