@@ -10,7 +10,8 @@
 # PER_GAME=1 writes one file per game instead (resumable; WORKERS=n WORKER=i split a row).
 # OUT_DIR=dir writes the rows there instead of results/robust (the physics files are still read
 # from results/robust), so a planner's rows can sit beside another's; FLAGS="..." adds planner
-# flags to every game (e.g. FLAGS="--viability true").
+# flags to every game (e.g. FLAGS="--viability true"). EPS=ms plays under a wall-clock budget of
+# that many ms a decision instead of SAMPLES (rows NAME-epsMS-capC; one game per core at most).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what=${1:-table}
@@ -21,6 +22,7 @@ read -r -a flags <<< "${FLAGS:-}"
 games=${GAMES:-20}
 cap=${CAP:-1000}
 samples=${SAMPLES:-1024}
+budget=(--budget-samples "$samples") tag=n$samples
 only=${ONLY:-}
 threads=()
 [ -n "${THREADS:-}" ] && threads=(--threads "$THREADS")
@@ -28,27 +30,28 @@ run() {
   local name=$1; shift
   if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
   mkdir -p "$rows"
-  local file="$rows/$name-n$samples-cap$cap.json"
+  local file="$rows/$name-$tag-cap$cap.json"
   [ -s "$file" ] && { echo "have $file"; return; }
   if [ -n "${PER_GAME:-}" ]; then
     # One file per game in $rows/NAME-nN-capC/, so a long row can be stopped and resumed or
     # split across cores (WORKERS=n WORKER=i); robust_table.py reads either form.
-    local dir="$rows/$name-n$samples-cap$cap"
+    local dir="$rows/$name-$tag-cap$cap"
     mkdir -p "$dir"
     for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
       [ -s "$dir/game-$k.json" ] && continue
       echo "== $name game $k"
-      "$bin" eval --agent pb-uniform --budget-samples "$samples" --games 1 --first-game "$k" \
+      "$bin" eval --agent pb-uniform "${budget[@]}" --games 1 --first-game "$k" \
         --seed 0 --max-score "$cap" --threads 1 "$@" "${flags[@]}" --json --out "$dir/game-$k.json" >/dev/null
     done
     return
   fi
   echo "== $name"
-  "$bin" eval --agent pb-uniform --budget-samples "$samples" --games "$games" --seed 0 \
+  "$bin" eval --agent pb-uniform "${budget[@]}" --games "$games" --seed 0 \
     --max-score "$cap" "${threads[@]}" "$@" "${flags[@]}" --json --out "$file"
 }
 if [ "$what" = ablation ]; then
   samples=${SAMPLES:-256} cap=${CAP:-300}
+  budget=(--budget-samples "$samples") tag=n$samples
   for noise in ${NOISES:-flap-noise gravity-noise}; do
     p="--physics $out/$noise.toml"
     run "abl-$noise-improved" $p
@@ -63,6 +66,9 @@ if [ "$what" = ablation ]; then
     run "abl-$noise-rate" $p --decision rate
   done
   exit 0
+fi
+if [ -n "${EPS:-}" ]; then
+  budget=(--budget-ms "$EPS") tag=eps$EPS
 fi
 run dqn
 for physics in "$out"/*.toml; do

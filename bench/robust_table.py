@@ -1,6 +1,7 @@
 """Prints the README's noisy-physics tables from results/robust/*-n*-cap*.json, or from the
 one-file-per-game directories `PER_GAME=1 bash bench/robust-table.sh` writes (a directory row
-is printed once all its games are in, and only if no combined file of that name exists).
+is printed once all its games are in, and only if no combined file of that name exists). Rows
+played under a wall-clock budget (`EPS=ms`, `NAME-epsMS-capC`) show their budget as `ε=MS`.
 
 Usage: python3 bench/robust_table.py [DIR] [table|ablation] [GAMES]
 """
@@ -11,6 +12,15 @@ import re
 import sys
 
 from per_game import game_files, merged
+
+
+# A row's name: physics, budget (nN samples or epsMS), cap.
+ROW = r"(.+)-(n\d+|eps[\d.]+)-cap(\d+)"
+
+
+def budget(tag):
+    """The budget column: the sample count N, or `ε=MS` for a wall-clock row."""
+    return tag[1:] if tag.startswith("n") else f"ε={tag[3:]}"
 
 
 def fields_of(physics, out):
@@ -43,33 +53,33 @@ def main():
     games = int(sys.argv[3]) if len(sys.argv) > 3 else 20
 
     rows = []
-    for f in sorted(glob.glob(os.path.join(out, "*-n*-cap*.json"))):
-        m = re.match(r"(.+)-n(\d+)-cap(\d+)\.json$", os.path.basename(f))
+    for f in sorted(glob.glob(os.path.join(out, "*-cap*.json"))):
+        m = re.match(ROW + r"\.json$", os.path.basename(f))
         if not m or m.group(1).startswith("abl-") != (what == "ablation"):
             continue
-        rows.append((m.group(1), int(m.group(2)), int(m.group(3)), json.load(open(f))))
+        rows.append((m.group(1), budget(m.group(2)), int(m.group(3)), json.load(open(f))))
     have = {(name, n, cap) for name, n, cap, _ in rows}
-    for d in sorted(glob.glob(os.path.join(out, "*-n*-cap*/"))):
-        m = re.match(r"(.+)-n(\d+)-cap(\d+)$", os.path.basename(d.rstrip("/")))
+    for d in sorted(glob.glob(os.path.join(out, "*-cap*/"))):
+        m = re.match(ROW + "$", os.path.basename(d.rstrip("/")))
         files = game_files(d)
         if not m or len(files) < games or m.group(1).startswith("abl-") != (what == "ablation"):
             continue
-        key = (m.group(1), int(m.group(2)), int(m.group(3)))
+        key = (m.group(1), budget(m.group(2)), int(m.group(3)))
         if key not in have:
             rows.append((*key, merged(files)))
 
     if what == "ablation":
-        print("| row | N | cap | mean ± 95% CI | median | games at the cap | crashes | ms/decision |")
+        print("| row | budget | cap | mean ± 95% CI | median | games at the cap | crashes | ms/decision |")
         print("|---|---|---|---|---|---|---|---|")
         for name, n, cap, s in rows:
             print(f"| {name[4:]} | {n} | {cap} | {row(s, cap)} |")
     else:
         print(
-            "| physics | changed fields | N | cap | mean ± 95% CI | median | games at the cap "
+            "| physics | changed fields | budget | cap | mean ± 95% CI | median | games at the cap "
             "| crashes | ms/decision |"
         )
         print("|---|---|---|---|---|---|---|---|---|")
-        for name, n, cap, s in sorted(rows, key=lambda r: (r[0], r[1], r[2])):
+        for name, n, cap, s in sorted(rows, key=lambda r: (r[0], str(r[1]), r[2])):
             print(f"| {name} | {fields_of(name, out)} | {n} | {cap} | {row(s, cap)} |")
 
 
