@@ -99,7 +99,11 @@ fn bad_configs_name_the_field() {
         ("gap_top_max = 50", "`gap_top_max`"),
         ("ceiling = \"sticky\"", "invalid physics file test.toml"),
         ("screen_height = 1e12", "`screen_height`"),
-        ("gravity = 1e300", "`gravity`"),
+        (
+            "gravity = 1e300",
+            "`gravity`: must be within ±10000, got 1e300",
+        ),
+        ("flap_mode = \"path\"\nflap_path = [-1e300]", "got -1e300"),
         ("flap_mode = \"path\"", "`flap_path`"),
         ("flap_mode = \"path\"\nflap_path = [3, -1]", "`flap_path`"),
         ("flap_mode = \"path\"\nflap_path = [-1, -1]", "climbs only"),

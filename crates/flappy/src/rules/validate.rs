@@ -70,7 +70,7 @@ impl Rules {
             if value.abs() > MAX_EXTENT {
                 return Err(invalid(
                     name,
-                    format!("must be within ±{MAX_EXTENT}, got {value}"),
+                    format!("must be within ±{MAX_EXTENT}, got {}", shown(value)),
                 ));
             }
         }
@@ -99,7 +99,10 @@ impl Rules {
             {
                 return Err(invalid(
                     "flap_path",
-                    format!("moves must be finite numbers within ±{MAX_EXTENT}, got {bad}"),
+                    format!(
+                        "moves must be finite numbers within ±{MAX_EXTENT}, got {}",
+                        shown(*bad)
+                    ),
                 ));
             }
             if self.flap_path[0] >= 0.0 {
@@ -193,5 +196,15 @@ impl Rules {
             ));
         }
         Ok(())
+    }
+}
+
+/// A number as an error shows it: as written where it is short, in scientific notation where
+/// it is far out of range (a 1e308 in a physics file is 309 digits as `{}` prints it).
+fn shown(x: f64) -> String {
+    if x.is_finite() && x.abs() >= 1e9 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
     }
 }
