@@ -1,5 +1,6 @@
-"""Prints a table of one-file-per-game runs: DIR/<row>-cap<cap>[-<tag>]/game-<k>.json (the README's
-10,000-pipe table from results/long, the general-physics table from results/variants).
+"""Prints a table of one-file-per-game runs: DIR/<row>-cap<cap>[-<tag>]/game-<k>.json (in
+docs/results.md: the 10,000-pipe table from results/long, the general-physics table from
+results/variants).
 A row may be incomplete (a long run resumes later): it says how many games it has.
 
 Usage: python3 bench/long_games.py [DIR]

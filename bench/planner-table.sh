@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduces the README's planner tables: PB-Uniform in both modes over 20 seeded games.
+# Reproduces the planner tables of docs/results.md: PB-Uniform in both modes over 20 seeded games.
 # Writes one JSON summary per row under results/planner/ and prints Markdown tables.
 # Usage: bash bench/planner-table.sh [rows...]   rows: samples eps eps-long ablation (default: all)
 set -euo pipefail

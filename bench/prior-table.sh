@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduces the README's PB-CNN vs PB-Uniform tables: the same 20 seeded games for both
+# Reproduces the PB-CNN vs PB-Uniform tables of docs/results.md: the same 20 seeded games for both
 # agents and both planner modes. One JSON summary per row under results/prior/.
 # Usage: bash bench/prior-table.sh [samples] [eps]
 set -euo pipefail

@@ -1,4 +1,4 @@
-"""Prints the README's noisy-physics tables from results/robust/*-n*-cap*.json, or from the
+"""Prints the noisy-physics tables of docs/results.md from results/robust/*-n*-cap*.json, or from the
 one-file-per-game directories `PER_GAME=1 bash bench/robust-table.sh` writes (a directory row
 is printed once all its games are in, and only if no combined file of that name exists). Rows
 played under a wall-clock budget (`EPS=ms`, `NAME-epsMS-capC`) show their budget as `ε=MS`.

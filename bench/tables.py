@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Prints the README's result tables (Markdown) from the JSON summaries under results/."""
+"""Prints the result tables of docs/results.md (Markdown) from the JSON summaries under results/."""
 import json
 import sys
 

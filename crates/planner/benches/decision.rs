@@ -1,6 +1,6 @@
 //! One mid-game decision of Algorithm 1 at N = 256, in the planner's modes, so a slowdown of
 //! the hot loop shows in one command: `cargo bench -p planner`. (`pbbot bench` reports the
-//! throughput figures of the README; this is the regression check.)
+//! throughput figures of docs/results.md; this is the regression check.)
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use planner::flappy_sim::mid_game;

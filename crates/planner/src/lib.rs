@@ -13,7 +13,7 @@
 //! leaves open: h stops growing at a cap of 90 frames (3 s of play), so a long run of
 //! survivors cannot make a decision unboundedly slow. [`Mode::Improved`]
 //! (the default) switches on named changes, each an option of [`Options`] and measured in the
-//! README's ablation table: common random numbers across first actions, plans carried over
+//! ablation table (docs/results.md): common random numbers across first actions, plans carried over
 //! from the previous decision, an honest decision rule under noise ([`DecisionRule::Quantile`]),
 //! impulses at their mean with a clearance margin of z·σ instead of one noise draw per plan,
 //! and plans that hand over to a closed-loop pilot after a short sampled prefix

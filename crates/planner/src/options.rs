@@ -187,7 +187,7 @@ pub struct Options {
     /// room; this asks whether the room is where the noise needs it, as at a drop, where the
     /// course must fall far with no flap to correct it. (As the first criterion, ahead of the
     /// value, it lost far more games: the pilot alone under noise is a poorer judge than the
-    /// value; README.) Only with [`DecisionRule::Longest`] and [`Impulses::Mean`], in a world
+    /// value; docs/results.md.) Only with [`DecisionRule::Longest`] and [`Impulses::Mean`], in a world
     /// with fitted noise; 0 = off.
     #[serde(default)]
     pub noise_draws: usize,
@@ -297,15 +297,15 @@ impl Options {
     /// prefix of up to 1 + 4 actions, and, in worlds with fitted noise, the survival pass
     /// ([`Options::survival_grid`]) overruling a sampled choice that is clearly less likely to
     /// survive. [`Options::viability`] stays off: it fixed the crashes it was built for, but
-    /// a screen on noisy worlds lost games with it and it slows the rollouts (README).
-    /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (README).
+    /// a screen on noisy worlds lost games with it and it slows the rollouts (docs/results.md).
+    /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (docs/results.md).
     /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
-    /// default lost 3 (README). [`Options::checked_correction`] stays off: on noisy gravity
-    /// it lost 3 of 20, as the default (README). [`Options::noise_draws`] stays off: it lost
+    /// default lost 3 (docs/results.md). [`Options::checked_correction`] stays off: on noisy gravity
+    /// it lost 3 of 20, as the default (docs/results.md). [`Options::noise_draws`] stays off: it lost
     /// 2 of 20 on noisy gravity and none on noisy flaps, within the noise of the default's 3
-    /// and 1, and as the default it would change every noisy row (README).
+    /// and 1, and as the default it would change every noisy row (docs/results.md).
     /// [`Options::terminal_spread`] stays off: on a drawn world with noisy gravity it had
-    /// 13/20 where the default had 12/20 (README).
+    /// 13/20 where the default had 12/20 (docs/results.md).
     pub fn improved() -> Options {
         Options {
             pilot: 1.0,
@@ -318,23 +318,23 @@ impl Options {
             quantile: 4,
             impulses: Impulses::Mean,
             // A flap happens thousands of times a game: at 3σ one in ~700 comes out beyond the
-            // margin, at 4.5σ one in ~300,000 (measured in the README's noise table).
+            // margin, at 4.5σ one in ~300,000 (measured in the noise table of docs/results.md).
             clearance: 4.5,
             unseen: UnseenPipes::Span,
             refine: 0.5,
             // Pipes are 86 px of overlap deep (22 frames): shorter horizons commit the bird to
-            // approaches it cannot finish (measured in the README's ablation).
+            // approaches it cannot finish (measured in the ablation of docs/results.md).
             initial_horizon: 60,
             // The next gap and the one after it (72 frames with the default pipes: the 90-frame
             // cap stands there).
             horizon_pipes: 2.0,
-            // A flap's noise enters a course at its flap (measured in the README's noise
+            // A flap's noise enters a course at its flap (measured in docs/results.md's noise
             // tables: on flaps with twice the goal's noise, 4 crashes in 3,579 pipes against 10
             // in 3,132).
             margin_from_first_flap: true,
             // Chances, not margins, where they differ: on noisy gravity 19/20 at cap 1000
             // against 17/20, on a drawn world with noisy gravity 19/20 at cap 200 against
-            // 12/20 (README's noise tables).
+            // 12/20 (docs/results.md, the noise tables).
             survival_grid: true,
             ..Options::paper()
         }

@@ -772,7 +772,7 @@ fn the_improved_planner_passes_100_pipes_in_every_variant_world() {
     // Worlds unlike the replicas, told to the bot only through what it sees: a flap that is a
     // six-frame path and a ceiling that kills; a flap that adds to the velocity; a 60-fps-like
     // scale with one pipe on screen at a time, where a pipe takes 200 frames, so 25 of them
-    // are as many frames as 135 default pipes (the README's variant table plays 1000). One
+    // are as many frames as 135 default pipes (the variant table of docs/results.md plays 1000). One
     // thread per world.
     let worlds = [
         (Preset::PathFlap, 100),
