@@ -141,3 +141,11 @@ def test_bad_actions_raise():
 def test_pickling_is_refused_with_a_clear_error():
     with pytest.raises(TypeError, match="cannot be pickled"):
         pickle.dumps(pbbot.FlappyBirdEnv())
+
+
+def test_the_native_module_is_built_for_the_stable_abi():
+    # One wheel serves every CPython from 3.9 on (pyproject: pyo3's abi3-py39); a build for one
+    # interpreter only would be named _native.cpython-3XX-....so.
+    from pbbot import _native
+
+    assert ".abi3." in _native.__file__, _native.__file__
