@@ -13,7 +13,6 @@ import sys
 
 from per_game import game_files, merged
 
-
 # A row's name: physics, budget (nN samples or epsMS), cap.
 ROW = r"(.+)-(n\d+|eps[\d.]+)-cap(\d+)"
 
