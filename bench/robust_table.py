@@ -78,7 +78,9 @@ def main():
             "| crashes | ms/decision |"
         )
         print("|---|---|---|---|---|---|---|---|---|")
-        for name, n, cap, s in sorted(rows, key=lambda r: (r[0], str(r[1]), r[2])):
+        # Sample rows by N, then wall-clock rows by ε.
+        order = lambda r: (r[0], r[1].startswith("ε"), float(r[1].lstrip("ε=")), r[2])  # noqa: E731
+        for name, n, cap, s in sorted(rows, key=order):
             print(f"| {name} | {fields_of(name, out)} | {n} | {cap} | {row(s, cap)} |")
 
 
