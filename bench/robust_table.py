@@ -22,6 +22,12 @@ def budget(tag):
     return tag[1:] if tag.startswith("n") else f"ε={tag[3:]}"
 
 
+def row_order(r):
+    """Rows of one physics file: sample budgets by N, then wall-clock budgets by ε."""
+    name, budget_text, cap = r[0], r[1], r[2]
+    return (name, budget_text.startswith("ε"), float(budget_text.lstrip("ε=")), cap)
+
+
 def fields_of(physics, out):
     # A row directory such as results/robust/planner-<commit>/ holds results only: its
     # physics files are those of results/robust.
@@ -78,9 +84,7 @@ def main():
             "| crashes | ms/decision |"
         )
         print("|---|---|---|---|---|---|---|---|---|")
-        # Sample rows by N, then wall-clock rows by ε.
-        order = lambda r: (r[0], r[1].startswith("ε"), float(r[1].lstrip("ε=")), r[2])  # noqa: E731
-        for name, n, cap, s in sorted(rows, key=order):
+        for name, n, cap, s in sorted(rows, key=row_order):
             print(f"| {name} | {fields_of(name, out)} | {n} | {cap} | {row(s, cap)} |")
 
 
