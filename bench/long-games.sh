@@ -4,7 +4,7 @@
 # machines) and games already played are kept. `python3 bench/long_games.py` prints the table.
 # Usage: bash bench/long-games.sh [ROW ...] with rows uniform-n256, cnn-n32, uniform-eps1.5
 # (default: all), uniform-n32 (the CNN row's budget without the CNN), cnn-n32-viability
-# and uniform-n256-viability (those rows with `--viability true`).
+# uniform-n256-viability and uniform-eps1.5-viability (those rows with `--viability true`).
 # Environment: GAMES (20), CAP (10000), PBBOT (target/release/pbbot), LIST (game indices to
 # play instead of all, e.g. "2 9 15").
 # The ε row is a wall-clock budget: run it on an otherwise idle machine, one game per core.
@@ -23,6 +23,7 @@ for row in "${rows[@]}"; do
     uniform-n32) agent=(--agent pb-uniform --budget-samples 32) ;;
     uniform-n256-viability) agent=(--agent pb-uniform --budget-samples 256 --viability true) ;;
     uniform-eps1.5) agent=(--agent pb-uniform --budget-ms 1.5) ;;
+    uniform-eps1.5-viability) agent=(--agent pb-uniform --budget-ms 1.5 --viability true) ;;
     *) echo "unknown row $row" >&2; exit 2 ;;
   esac
   dir=results/long/$row-cap$cap

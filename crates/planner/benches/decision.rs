@@ -4,7 +4,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use planner::flappy_sim::mid_game;
-use planner::{Budget, Options, decide};
+use planner::{Budget, Options, Viability, decide};
 use std::hint::black_box;
 
 fn decisions(c: &mut Criterion) {
@@ -18,9 +18,10 @@ fn decisions(c: &mut Criterion) {
             },
         ),
         (
-            "improved-viability",
+            // The default steers by the viability pass on this noiseless fit (`auto`).
+            "improved-viability-off",
             Options {
-                viability: true,
+                viability: Viability::Off,
                 ..Options::improved()
             },
         ),

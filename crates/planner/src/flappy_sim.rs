@@ -409,6 +409,14 @@ fn noise_measured(model: &FittedModel) -> bool {
         .any(|d| *d == "gravity" || *d == "flap")
 }
 
+/// Whether the fit has measured gravity's and the flap's noise and found none.
+fn fit_is_noiseless(model: &FittedModel) -> bool {
+    // Rounding leaves a deterministic fit's sd at ~1e-15, not 0.
+    noise_measured(model)
+        && cautious_std(&model.idle.gamma) < 1e-9
+        && cautious_std(&model.flap.gamma) < 1e-9
+}
+
 /// z · spread(i) for i = 0 … n−1, without the cap of [`clearance_margins`] (zeros while the
 /// noise is not measured).
 fn uncapped_margins(
@@ -624,7 +632,8 @@ impl FlappySim {
         });
         // The pass steps the mean velocities, not a path's moves nor noisy draws: there the
         // rule plays alone.
-        let wants_pass = opts.viability || (opts.checked_correction && margined);
+        let steering = opts.viability.steers(fit_is_noiseless(model));
+        let wants_pass = steering || (opts.checked_correction && margined);
         let viable =
             (aims.is_some() && wants_pass && !noisy && model.flap.kind != EffectKind::Path)
                 .then(|| {
@@ -670,7 +679,7 @@ impl FlappySim {
                 .map_or(usize::MAX, |s| s.saturating_add(1)),
             ceiling_clamp: model.ceiling == physics::Ceiling::Clamp,
             aims,
-            steers: opts.viability && viable.is_some(),
+            steers: steering && viable.is_some(),
             checked_correction: opts.checked_correction && viable.is_some(),
             viable,
             next_unseen,
@@ -686,8 +695,7 @@ impl FlappySim {
             cautious_std(&model.idle.gamma),
             cautious_std(&model.flap.gamma),
         );
-        // Rounding leaves a deterministic fit's sd at ~1e-15, not 0.
-        if !noise_measured(model) || (idle_std < 1e-9 && flap_std < 1e-9) {
+        if !noise_measured(model) || fit_is_noiseless(model) {
             return None;
         }
         let n = self.margins.len();
@@ -1119,6 +1127,45 @@ mod tests {
         };
         let drawn = FlappySim::new(&observer, &obs, &sampled);
         assert!(drawn.survival_grid(observer.model(), 3).is_none());
+    }
+
+    #[test]
+    fn auto_viability_steers_the_pilot_where_the_fit_is_noiseless_and_not_where_it_is_noisy() {
+        use crate::Viability as ViabilityOption;
+        let with = |viability| Options {
+            viability,
+            ..Options::improved()
+        };
+        let (exact, exact_obs) = mid_game_view();
+        let (noisy, noisy_obs) = noisy_mid_game_view();
+        let steers = |observer: &Observer, obs: &Observation, v| {
+            let sim = FlappySim::new(observer, obs, &with(v));
+            (sim.steers, sim.viable.is_some())
+        };
+        assert_eq!(Options::improved().viability, ViabilityOption::Auto);
+        assert_eq!(
+            steers(&exact, &exact_obs, ViabilityOption::Auto),
+            (true, true)
+        );
+        assert_eq!(
+            steers(&noisy, &noisy_obs, ViabilityOption::Auto),
+            (false, false)
+        );
+        assert_eq!(
+            steers(&noisy, &noisy_obs, ViabilityOption::On),
+            (true, true)
+        );
+        assert_eq!(
+            steers(&exact, &exact_obs, ViabilityOption::Off),
+            (false, false)
+        );
+        // Before the noise is measured (a fresh observer holds the defaults' spreads).
+        let mut fresh = Observer::new();
+        fresh.new_game(&exact_obs);
+        assert_eq!(
+            steers(&fresh, &exact_obs, ViabilityOption::Auto),
+            (false, false)
+        );
     }
 
     /// The pass over a noisy game of `rules` after 80 frames, with and without

@@ -40,7 +40,7 @@ mod viable;
 
 pub use options::{
     AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, MAX_WORLD_HORIZON, Mode,
-    NOISE_CHECKED_PLANS, Options, SURVIVAL_MARGIN, UnseenPipes,
+    NOISE_CHECKED_PLANS, Options, SURVIVAL_MARGIN, UnseenPipes, Viability,
 };
 pub use tally::argmax;
 

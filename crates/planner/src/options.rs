@@ -90,6 +90,64 @@ pub enum UnseenPipes {
     Span,
 }
 
+/// When the pilot defers to the backward pass of [`Options::viability`].
+///
+/// Read from a bool as well (options saved when the knob was one: `true` is
+/// [`Viability::On`], `false` [`Viability::Off`]), and `--viability true|false` still works.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Viability {
+    /// Never: the pilot's rule of thumb alone.
+    #[cfg_attr(feature = "clap", value(alias = "false"))]
+    Off,
+    /// Wherever the pass can run (mean impulses, a flap that sets or adds a velocity).
+    #[cfg_attr(feature = "clap", value(alias = "true"))]
+    On,
+    /// Where the fit has measured its noise and found none, so the pass's mean course is the
+    /// course: there it had no game lost (PB-CNN N = 32 over 10,000 pipes 20/20 where the
+    /// rule alone had 11/20; docs/results.md), while on noisy worlds, whose margins it does
+    /// not weigh as the survival pass does, a screen lost games with it. Off before the noise
+    /// is measured.
+    Auto,
+}
+
+impl Viability {
+    /// Whether the pass steers the pilot in a world whose fit `is_noiseless` (has measured its
+    /// noise and found none).
+    pub fn steers(self, is_noiseless: bool) -> bool {
+        match self {
+            Viability::Off => false,
+            Viability::On => true,
+            Viability::Auto => is_noiseless,
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Viability {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Viability, D::Error> {
+        struct Named;
+        impl serde::de::Visitor<'_> for Named {
+            type Value = Viability;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"off\", \"on\", \"auto\" or a bool")
+            }
+            fn visit_bool<E: serde::de::Error>(self, on: bool) -> Result<Viability, E> {
+                Ok(if on { Viability::On } else { Viability::Off })
+            }
+            fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<Viability, E> {
+                match name {
+                    "off" => Ok(Viability::Off),
+                    "on" => Ok(Viability::On),
+                    "auto" => Ok(Viability::Auto),
+                    _ => Err(E::unknown_variant(name, &["off", "on", "auto"])),
+                }
+            }
+        }
+        d.deserialize_any(Named)
+    }
+}
+
 /// Every knob of the planner, with the paper's names.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Options {
@@ -151,9 +209,10 @@ pub struct Options {
     /// future step and velocity, the heights from which some course at the mean impulses
     /// survives, and where the pilot's action leads outside them and the other action does
     /// not, the pilot takes the other (so a low gap close behind high ones is met by leaving
-    /// the high one early). false = the rule of thumb alone.
-    #[serde(default)]
-    pub viability: bool,
+    /// the high one early). [`Viability::Off`] = the rule of thumb alone. Options saved before
+    /// [`Viability::Auto`] existed held a bool, and read as it.
+    #[serde(default = "viability_off")]
+    pub viability: Viability,
     /// Clear plans are told apart by their room: a plan's value also counts what its
     /// closest step had to spare beyond the margins (a [`Contact`](crate::Contact) above
     /// one), so of two first actions whose best plans both keep clear of every margin, the
@@ -235,6 +294,10 @@ pub struct Options {
     pub expect_unseen_gap: bool,
 }
 
+fn viability_off() -> Viability {
+    Viability::Off
+}
+
 fn default_survival_margin() -> f64 {
     SURVIVAL_MARGIN
 }
@@ -275,7 +338,7 @@ impl Options {
             pilot: 0.0,
             prefix: 0,
             horizon_pipes: 0.0,
-            viability: false,
+            viability: Viability::Off,
             prefer_room: false,
             soft_cap: false,
             checked_correction: false,
@@ -296,8 +359,10 @@ impl Options {
     /// initial horizon of 60 frames, plans handed to the world's pilot after a sampled
     /// prefix of up to 1 + 4 actions, and, in worlds with fitted noise, the survival pass
     /// ([`Options::survival_grid`]) overruling a sampled choice that is clearly less likely to
-    /// survive. [`Options::viability`] stays off: it fixed the crashes it was built for, but
-    /// a screen on noisy worlds lost games with it and it slows the rollouts (docs/results.md).
+    /// survive, and, in worlds whose fit has measured no noise, the viability pass
+    /// ([`Viability::Auto`]) steering the pilot. The pass stays off where the fit has noise: a
+    /// screen on noisy worlds lost games with it (docs/results.md), and there the survival pass
+    /// judges the first action.
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (docs/results.md).
     /// [`Options::soft_cap`] stays off: on noisy gravity it lost 4 games of 20 where the
     /// default lost 3 (docs/results.md). [`Options::checked_correction`] stays off: on noisy gravity
@@ -336,6 +401,9 @@ impl Options {
             // against 17/20, on a drawn world with noisy gravity 19/20 at cap 200 against
             // 12/20 (docs/results.md, the noise tables).
             survival_grid: true,
+            // On every noiseless row played with it, no game lost; without it PB-CNN N = 32
+            // lost 9 games of 20 over 10,000 pipes (docs/results.md, the 10,000-pipe table).
+            viability: Viability::Auto,
             ..Options::paper()
         }
     }
@@ -407,5 +475,41 @@ mod tests {
         assert_eq!(read, Options::improved());
         assert_eq!(read.survival_margin, SURVIVAL_MARGIN);
         assert!(!read.expect_unseen_gap);
+    }
+
+    #[test]
+    fn viability_reads_from_the_bool_it_was_saved_as_and_from_its_names() {
+        let read = |value: serde_json::Value| {
+            let mut saved = serde_json::to_value(Options::improved()).unwrap();
+            saved["viability"] = value;
+            serde_json::from_value::<Options>(saved).map(|o| o.viability)
+        };
+        assert_eq!(read(serde_json::json!(true)).unwrap(), Viability::On);
+        assert_eq!(read(serde_json::json!(false)).unwrap(), Viability::Off);
+        for (name, v) in [
+            ("off", Viability::Off),
+            ("on", Viability::On),
+            ("auto", Viability::Auto),
+        ] {
+            assert_eq!(read(serde_json::json!(name)).unwrap(), v);
+            assert_eq!(serde_json::to_value(v).unwrap(), serde_json::json!(name));
+        }
+        let bad = read(serde_json::json!("sometimes"))
+            .unwrap_err()
+            .to_string();
+        assert!(bad.contains("unknown variant `sometimes`"), "{bad}");
+        assert!(read(serde_json::json!(3)).is_err());
+        let mut saved = serde_json::to_value(Options::improved()).unwrap();
+        saved.as_object_mut().unwrap().remove("viability");
+        let read: Options = serde_json::from_value(saved).unwrap();
+        assert_eq!(read.viability, Viability::Off);
+    }
+
+    #[test]
+    fn auto_viability_steers_only_where_the_fit_is_noiseless() {
+        assert!(Viability::Auto.steers(true));
+        assert!(!Viability::Auto.steers(false));
+        assert!(Viability::On.steers(false));
+        assert!(!Viability::Off.steers(true));
     }
 }

@@ -8,8 +8,8 @@ use planner::sampling::{
     FastRng, MAX_ACTIONS, categorical, cumulative, dirichlet, gaussian, sample_rng,
 };
 use planner::{
-    AlphaUpdate, Budget, Contact, Decision, DecisionRule, Fallback, Options, Simulator, argmax,
-    contact, decide,
+    AlphaUpdate, Budget, Contact, Decision, DecisionRule, Fallback, Options, Simulator, Viability,
+    argmax, contact, decide,
 };
 
 /// A toy world: `dies_if_first` kills plans starting with that action at step 1; `all_die`
@@ -842,7 +842,7 @@ fn the_viability_pass_takes_the_pilot_from_high_gaps_into_a_low_one() {
     observer.new_game(&at(115.0, 4.0));
     observer.observe(0, &at(113.0, 0.0));
     assert_eq!(observer.velocity(), -2.0);
-    let survivors = |viability: bool| {
+    let survivors = |viability| {
         let opts = Options {
             viability,
             ..Options::improved()
@@ -861,8 +861,10 @@ fn the_viability_pass_takes_the_pilot_from_high_gaps_into_a_low_one() {
     };
     // The rule alone, at every aim, flaps last at the high gap's bottom and meets the low
     // pipe's top; overruled where the pass sees no course, it dives in time.
-    assert_eq!(survivors(false), 0);
-    assert_eq!(survivors(true), 32);
+    assert_eq!(survivors(Viability::Off), 0);
+    assert_eq!(survivors(Viability::On), 32);
+    // The default turns it on here: the fit of the dqn rules has measured no noise.
+    assert_eq!(survivors(Viability::Auto), 32);
 }
 
 #[test]

@@ -7,7 +7,9 @@ use anyhow::{Result, bail};
 use clap::Args;
 use flappy::agents::Agent;
 use planner::agent::PbAgent;
-use planner::{AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, Mode, Options, UnseenPipes};
+use planner::{
+    AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, Mode, Options, UnseenPipes, Viability,
+};
 use std::path::PathBuf;
 
 /// Which agent and, for PB agents, how it plans.
@@ -94,9 +96,10 @@ pub(crate) struct AgentArgs {
     #[arg(long, value_name = "PIPES")]
     pub horizon_pipes: Option<f64>,
     /// Override: the pilot defers to a backward pass over the whole horizon where its action
-    /// leads somewhere no course survives and the other does not (true/false).
-    #[arg(long)]
-    pub viability: Option<bool>,
+    /// leads somewhere no course survives and the other does not: off, on, or auto (on where
+    /// the fit has measured no noise); true/false read as on/off.
+    #[arg(long, value_enum)]
+    pub viability: Option<Viability>,
     /// Override: clear plans are ranked by how much room beyond the clearance margin they
     /// keep, instead of tying (true/false; only noisy fits have margins).
     #[arg(long)]

@@ -8,7 +8,7 @@ use flappy::render::{FRAME_LEN, render80};
 use flappy::{Action, Env, Limits, Preset};
 use planner::flappy_sim::{FlappySim, mid_game, mid_game_view, noisy_mid_game_view};
 use planner::survival::REPASS_FRAMES;
-use planner::{Budget, Options, decide};
+use planner::{Budget, Options, Viability, decide};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::hint::black_box;
@@ -18,7 +18,8 @@ use std::time::Instant;
 struct Report {
     env_steps_per_s: f64,
     render80_frames_per_s: f64,
-    /// Plan-steps per second of one mid-game decision (improved mode), one core.
+    /// Plan-steps per second of one mid-game decision (improved mode without the viability
+    /// pass: the decision the figure has always timed), one core.
     rollout_steps_per_s: f64,
     /// The same decision with every plan open-loop (`pilot` 0, the planner before the
     /// pilot): a baseline measured in the same run.
@@ -30,10 +31,14 @@ struct Report {
     plans_per_ms_eps1_5: f64,
     /// Worlds built per second for that decision (bands and the pilot's aims), one core.
     world_builds_per_s: f64,
-    /// The same with the viability pass (`--viability true`), measured in the same run.
+    /// The same with the viability pass (`--viability on`, and the default `auto` on this
+    /// noiseless fit), measured in the same run.
     world_builds_per_s_viability: f64,
     /// Plan-steps per second of the decision with the viability pass steering the pilot.
     rollout_steps_per_s_viability: f64,
+    /// Plans drawn per millisecond within an ε = 1.5 ms decision with the viability pass
+    /// (what the default plans at on noiseless rules), one core.
+    plans_per_ms_eps1_5_viability: f64,
     /// Survival passes per second (`--survival-grid true`) over the mid-game world with
     /// gravity's noise, one core; one pass serves up to 40 decisions.
     survival_passes_per_s: f64,
@@ -104,8 +109,12 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
     let scaled = |n: f64| ((n * a.scale) as u64).max(1);
     let env_steps_per_s = rate(a.repeats, || env_steps(scaled(2e6)));
     let render80_frames_per_s = rate(a.repeats, || render_frames(scaled(5e4)));
+    // The pass off: the workload these figures have timed since before it existed (the
+    // default turns it on where the fit is noiseless, as here: its figures are the
+    // `_viability` ones).
     let improved = Options {
         parallel: false,
+        viability: Viability::Off,
         ..Options::improved()
     };
     let open = Options {
@@ -139,14 +148,17 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         }
         decisions
     });
-    let plans_per_ms_eps1_5 = median(
-        &(0..scaled(50.0) * a.repeats as u64)
-            .map(|i| {
-                let d = decide(&sim, &[1.0, 1.0], Budget::Millis(1.5), &improved, i, &[]);
-                d.samples as f64 / (d.elapsed_ns as f64 / 1e6)
-            })
-            .collect::<Vec<_>>(),
-    );
+    let plans_per_ms = |sim: &FlappySim, opts: &Options| {
+        median(
+            &(0..scaled(50.0) * a.repeats as u64)
+                .map(|i| {
+                    let d = decide(sim, &[1.0, 1.0], Budget::Millis(1.5), opts, i, &[]);
+                    d.samples as f64 / (d.elapsed_ns as f64 / 1e6)
+                })
+                .collect::<Vec<_>>(),
+        )
+    };
+    let plans_per_ms_eps1_5 = plans_per_ms(&sim, &improved);
     let (observer, obs) = mid_game_view();
     let builds = scaled(2000.0);
     let world_builds = |opts: &Options| {
@@ -158,7 +170,7 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         })
     };
     let viability = Options {
-        viability: true,
+        viability: Viability::On,
         ..improved
     };
     let world_builds_per_s = world_builds(&improved);
@@ -167,6 +179,7 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
     let rollout_steps_per_s_viability = rate(a.repeats, || {
         rollout_steps(&sim_viability, &viability, scaled(2e4), 1)
     });
+    let plans_per_ms_eps1_5_viability = plans_per_ms(&sim_viability, &viability);
     let (noisy_observer, noisy_obs) = noisy_mid_game_view();
     // The agent's pass: the decision's horizon and the frames it serves.
     let longer = Options {
@@ -200,6 +213,7 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         world_builds_per_s,
         world_builds_per_s_viability,
         rollout_steps_per_s_viability,
+        plans_per_ms_eps1_5_viability,
         survival_passes_per_s,
         survival_passes_per_s_expecting,
         prior_forward_ms,
@@ -249,6 +263,10 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         println!(
             "rollout plan-steps/s, viability pass {:>14.0}",
             report.rollout_steps_per_s_viability
+        );
+        println!(
+            "plans/ms at ε = 1.5 ms, viability    {:>14.1}",
+            report.plans_per_ms_eps1_5_viability
         );
         println!(
             "survival passes/s (1 core)           {:>14.1}",
