@@ -4,7 +4,7 @@
 # frames apart (5.4 default pipes each): 100 pipes there. Resumable: one JSON file per game
 # under results/variants/<preset>-n<N>-cap<cap>/, kept once written.
 # Usage: bash bench/variant-table.sh [PRESET ...]   (default: path-flap thrust slow-wide)
-# Environment: GAMES (20), SAMPLES (1024), PBBOT (target/release/pbbot); EPS=ms plays the
+# Environment: GAMES (20), SAMPLES (1024), CAP (the caps above), PBBOT (target/release/pbbot); EPS=ms plays the
 # wall-clock budget instead (rows <preset>-eps<ms>-cap<cap>; give each game a core);
 # WORKERS=n WORKER=i plays only games k with k mod n = i, so n copies share the cores;
 # FLAGS="..." adds planner flags to every game and TAG=name appends -name to the row
@@ -22,6 +22,7 @@ presets=("$@")
 for preset in "${presets[@]}"; do
   cap=1000
   [ "$preset" = slow-wide ] && cap=100
+  cap=${CAP:-$cap}
   if [ -n "${EPS:-}" ]; then
     budget=(--budget-ms "$EPS") dir=results/variants/$preset-eps$EPS-cap$cap$tag
   else
