@@ -101,7 +101,7 @@ pub enum Viability {
     /// Never: the pilot's rule of thumb alone.
     #[cfg_attr(feature = "clap", value(alias = "false"))]
     Off,
-    /// Wherever the pass can run (mean impulses, a flap that sets or adds a velocity).
+    /// Wherever the pass can run (mean impulses, a flap that sets the velocity).
     #[cfg_attr(feature = "clap", value(alias = "true"))]
     On,
     /// Where the fit has measured its noise and found none, so the pass's mean course is the
