@@ -409,12 +409,25 @@ fn noise_measured(model: &FittedModel) -> bool {
         .any(|d| *d == "gravity" || *d == "flap")
 }
 
+/// Gravity's and the flap's sds at their 99% bounds, where the fit has measured them.
+fn measured_noise(model: &FittedModel) -> Option<(f64, f64)> {
+    noise_measured(model).then(|| {
+        (
+            cautious_std(&model.idle.gamma),
+            cautious_std(&model.flap.gamma),
+        )
+    })
+}
+
+/// Whether sds at their bounds are no noise at all: rounding leaves a deterministic fit's sd
+/// at ~1e-15, not 0.
+fn is_noiseless((idle_std, flap_std): (f64, f64)) -> bool {
+    idle_std < 1e-9 && flap_std < 1e-9
+}
+
 /// Whether the fit has measured gravity's and the flap's noise and found none.
 fn fit_is_noiseless(model: &FittedModel) -> bool {
-    // Rounding leaves a deterministic fit's sd at ~1e-15, not 0.
-    noise_measured(model)
-        && cautious_std(&model.idle.gamma) < 1e-9
-        && cautious_std(&model.flap.gamma) < 1e-9
+    measured_noise(model).is_some_and(is_noiseless)
 }
 
 /// z · spread(i) for i = 0 … n−1, without the cap of [`clearance_margins`] (zeros while the
@@ -690,14 +703,8 @@ impl FlappySim {
     /// margins take it), and no margins: what [`Options::noise_draws`] flies the best plans
     /// in. None where the fit has measured no noise, so the check could not tell plans apart.
     pub fn noisy_twin(&self, observer: &Observer) -> Option<FlappySim> {
-        let model = observer.model();
-        let (idle_std, flap_std) = (
-            cautious_std(&model.idle.gamma),
-            cautious_std(&model.flap.gamma),
-        );
-        if !noise_measured(model) || fit_is_noiseless(model) {
-            return None;
-        }
+        let (idle_std, flap_std) =
+            measured_noise(observer.model()).filter(|&sds| !is_noiseless(sds))?;
         let n = self.margins.len();
         Some(FlappySim {
             unflapped_start: 0,
@@ -1142,30 +1149,25 @@ mod tests {
             let sim = FlappySim::new(observer, obs, &with(v));
             (sim.steers, sim.viable.is_some())
         };
-        assert_eq!(Options::improved().viability, ViabilityOption::Auto);
-        assert_eq!(
-            steers(&exact, &exact_obs, ViabilityOption::Auto),
-            (true, true)
-        );
-        assert_eq!(
-            steers(&noisy, &noisy_obs, ViabilityOption::Auto),
-            (false, false)
-        );
-        assert_eq!(
-            steers(&noisy, &noisy_obs, ViabilityOption::On),
-            (true, true)
-        );
-        assert_eq!(
-            steers(&exact, &exact_obs, ViabilityOption::Off),
-            (false, false)
-        );
         // Before the noise is measured (a fresh observer holds the defaults' spreads).
         let mut fresh = Observer::new();
         fresh.new_game(&exact_obs);
-        assert_eq!(
-            steers(&fresh, &exact_obs, ViabilityOption::Auto),
-            (false, false)
-        );
+        assert_eq!(Options::improved().viability, ViabilityOption::Auto);
+        // (world, option, whether the pilot steers by a built pass)
+        let cases = [
+            ("noiseless", &exact, &exact_obs, ViabilityOption::Auto, true),
+            ("noisy", &noisy, &noisy_obs, ViabilityOption::Auto, false),
+            ("noisy", &noisy, &noisy_obs, ViabilityOption::On, true),
+            ("noiseless", &exact, &exact_obs, ViabilityOption::Off, false),
+            ("fresh", &fresh, &exact_obs, ViabilityOption::Auto, false),
+        ];
+        for (world, observer, obs, option, expected) in cases {
+            assert_eq!(
+                steers(observer, obs, option),
+                (expected, expected),
+                "{world} world, {option:?}"
+            );
+        }
     }
 
     /// The pass over a noisy game of `rules` after 80 frames, with and without
