@@ -755,12 +755,10 @@ impl FlappySim {
     /// What [`FlappySim::survival_grid`] would step: this world's means, with `model`'s
     /// noise as the margins take it; `None` where it runs no pass.
     pub fn noisy_dynamics(&self, model: &FittedModel) -> Option<NoisyDynamics> {
-        let gravity_sd = cautious_std(&model.idle.gamma);
-        let flap_sd = cautious_std(&model.flap.gamma);
-        let noisy = gravity_sd > 0.0 || flap_sd > 0.0;
-        if !self.exact_impulses || !noise_measured(model) || !noisy {
+        if !self.exact_impulses {
             return None;
         }
+        let (gravity_sd, flap_sd) = measured_noise(model).filter(|&(g, f)| g > 0.0 || f > 0.0)?;
         Some(NoisyDynamics {
             gravity: self.idle_mean,
             gravity_sd,
