@@ -6,7 +6,9 @@
 # 3-10 minutes a file here, one core each), it finds physics worth a full row.
 # Usage: bash bench/robust-screen.sh [PBBOT_BINARY]
 # Environment: SEED (1), COUNT (12), GAMES (5), CAP (200), SAMPLES (1024); WORKERS=n
-# WORKER=i split the files across processes (one core each).
+# WORKER=i split the files across processes (one core each); FLAGS="..." adds planner flags to
+# every game and TAG=name writes that screen's results to results/robust/screen-SEED/TAG/
+# instead, beside the default's (the physics files stay in screen-SEED/).
 # `python3 bench/robust_table.py results/robust/screen-SEED table GAMES` prints the table.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,16 +17,18 @@ seed=${SEED:-1}
 samples=${SAMPLES:-1024}
 cap=${CAP:-200}
 out=results/robust/screen-$seed
-mkdir -p "$out"
+read -r -a flags <<< "${FLAGS:-}"
+results=$out${TAG:+/$TAG}
+mkdir -p "$out" "$results"
 python3 bench/random_physics.py --seed "$seed" --count "${COUNT:-12}" --out "$out" >/dev/null
 i=0
 for physics in "$out"/random-*.toml; do
   if ((i % ${WORKERS:-1} == ${WORKER:-0})); then
-    file=${physics%.toml}-n$samples-cap$cap.json
+    file=$results/$(basename "$physics" .toml)-n$samples-cap$cap.json
     if [ ! -s "$file" ]; then
       echo "== $(basename "$physics" .toml)"
       "$bin" eval --agent pb-uniform --budget-samples "$samples" --games "${GAMES:-5}" \
-        --seed 7 --max-score "$cap" --threads 1 --physics "$physics" --json \
+        --seed 7 --max-score "$cap" --threads 1 --physics "$physics" "${flags[@]}" --json \
         --out "$file" >/dev/null
     fi
   fi

@@ -30,11 +30,15 @@ def row_order(r):
 
 def fields_of(physics, out):
     # A row directory such as results/robust/planner-<commit>/ holds results only: its
-    # physics files are those of results/robust.
-    toml = os.path.join(out, physics + ".toml")
-    if not os.path.exists(toml):
-        toml = os.path.join("results", "robust", physics + ".toml")
-    if not os.path.exists(toml):
+    # physics files are those of results/robust, and a tagged screen's
+    # (results/robust/screen-SEED/TAG/) those of its screen.
+    candidates = [
+        os.path.join(out, physics + ".toml"),
+        os.path.join(os.path.dirname(os.path.normpath(out)), physics + ".toml"),
+        os.path.join("results", "robust", physics + ".toml"),
+    ]
+    toml = next((c for c in candidates if os.path.exists(c)), None)
+    if toml is None:
         return "none (dqn)"
     return ", ".join(
         line.strip().replace(" = ", " ")
