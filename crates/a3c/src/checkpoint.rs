@@ -161,7 +161,7 @@ fn tensor_f32(st: &SafeTensors, name: &str, shape: &[usize]) -> Result<Vec<f32>,
 /// formats, versions, architectures and shapes with a one-line reason.
 pub fn load(path: &Path) -> Result<Loaded, Error> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|error| Error::Read {
+    let bytes = files::read_bounded(path, files::MODEL_LIMIT).map_err(|error| Error::Read {
         path: name.clone(),
         error,
     })?;

@@ -581,7 +581,7 @@ pub fn save(file: &OracleFile, out: &Path) -> Result<PathBuf, Error> {
 /// Reads `out/oracle.json` (None if absent).
 pub fn load(out: &Path) -> Result<Option<OracleFile>, Error> {
     let path = out.join(ORACLE_FILE);
-    match std::fs::read(&path) {
+    match files::read_bounded(&path, files::TEXT_LIMIT) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(io_error!("cannot read {}: {e}", path.display())),
         Ok(bytes) => serde_json::from_slice(&bytes)

@@ -26,7 +26,8 @@ pub fn fingerprint_bytes(bytes: &[u8]) -> String {
 }
 
 fn file_fingerprint(path: &Path) -> String {
-    std::fs::read(path).map_or_else(|_| "missing".into(), |b| fingerprint_bytes(&b))
+    files::read_bounded(path, files::MODEL_LIMIT)
+        .map_or_else(|_| "missing".into(), |b| fingerprint_bytes(&b))
 }
 
 /// The fingerprint of what decides a stage's numbers: its grid, the game, and the model files
@@ -81,7 +82,7 @@ fn partial_path(dir: &Path, stage: Stage) -> PathBuf {
 /// Reads a stage file (None if absent; an error if unreadable).
 pub fn read_stage(dir: &Path, stage: Stage) -> Result<Option<StageFile>, Error> {
     let path = stage_path(dir, stage);
-    match std::fs::read(&path) {
+    match files::read_bounded(&path, files::TEXT_LIMIT) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(io_error!("cannot read {}: {e}", path.display())),
         Ok(bytes) => serde_json::from_slice(&bytes)
@@ -330,7 +331,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Settings, Error> {
         .ok_or_else(|| invalid!("no folders to merge"))?;
     let read_settings = |d: &Path| -> Result<Settings, Error> {
         let p = d.join("settings.json");
-        let bytes = std::fs::read(&p).map_err(|e| io_error!("cannot read {}: {e}", p.display()))?;
+        let bytes = files::read_bounded(&p, files::TEXT_LIMIT)
+            .map_err(|e| io_error!("cannot read {}: {e}", p.display()))?;
         serde_json::from_slice(&bytes).map_err(|e| invalid!("{} is not valid: {e}", p.display()))
     };
     let settings = read_settings(first)?;

@@ -1,9 +1,73 @@
 //! Files the project writes: atomically (a temporary file, synced, renamed over the target, so
 //! a crash never leaves a half-written model, dataset or result and nothing saved is lost),
-//! with the git revision that made them.
+//! with the git revision that made them; and files a user names, read with a bound on their
+//! size, so that `/dev/zero` given as a physics file is an error rather than a hang.
 
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::Path;
+
+/// The most a text input (a physics file, a config, a results file) may hold: 64 MiB, far
+/// above any file the project writes of these kinds.
+pub const TEXT_LIMIT: u64 = 64 << 20;
+
+/// The most a model file (a prior or A3C checkpoint) may hold: 256 MiB, about 40 times the
+/// prior's weights.
+pub const MODEL_LIMIT: u64 = 256 << 20;
+
+/// The most a dataset of recorded play may hold: 1 GiB, about nine times the largest that
+/// `pbbot collect` writes (a million frames of about 112 bytes each).
+pub const DATASET_LIMIT: u64 = 1 << 30;
+
+/// Reads the whole of `path`, at most `limit` bytes. A file larger than that, or a stream
+/// that has not ended by then (a device such as `/dev/zero`, a pipe that never closes), is
+/// an error of kind [`std::io::ErrorKind::FileTooLarge`] that says so, and nothing more is
+/// read: it can neither hang nor fill the memory. Pipes and `/dev/stdin` that end are read as
+/// files are.
+pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    let file = std::fs::File::open(path)?;
+    let too_large = || {
+        std::io::Error::new(
+            std::io::ErrorKind::FileTooLarge,
+            format!(
+                "larger than {}, the most this input may be",
+                size_text(limit)
+            ),
+        )
+    };
+    // A folder opens but fails to read (EISDIR), as `std::fs::read` does.
+    let meta = file.metadata()?;
+    if meta.is_file() && meta.len() > limit {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large());
+    }
+    Ok(bytes)
+}
+
+/// [`read_bounded`] for a text file: UTF-8, at most `limit` bytes.
+pub fn read_bounded_text(path: &Path, limit: u64) -> std::io::Result<String> {
+    String::from_utf8(read_bounded(path, limit)?).map_err(|_| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        )
+    })
+}
+
+/// A byte count as people write it: `64 MiB`, `1 GiB`, `512 bytes`.
+fn size_text(bytes: u64) -> String {
+    const UNITS: [(&str, u64); 3] = [("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)];
+    UNITS
+        .iter()
+        .find(|(_, unit)| bytes >= *unit && bytes.is_multiple_of(*unit))
+        .map_or_else(
+            || format!("{bytes} bytes"),
+            |(name, unit)| format!("{} {name}", bytes / unit),
+        )
+}
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced, then
 /// renamed over the target, so a crash never leaves a half-written file. A symbolic link

@@ -402,10 +402,11 @@ impl Rules {
 
     /// Reads a TOML overlay from a file (see [`Rules::overlay_toml`]).
     pub fn overlay_file(base: &Rules, path: &Path) -> Result<Rules, RulesError> {
-        let text = std::fs::read_to_string(path).map_err(|error| RulesError::Io {
-            path: path.display().to_string(),
-            error,
-        })?;
+        let text =
+            files::read_bounded_text(path, files::TEXT_LIMIT).map_err(|error| RulesError::Io {
+                path: path.display().to_string(),
+                error,
+            })?;
         Rules::overlay_toml(base, &text, &path.display().to_string())
     }
 

@@ -204,6 +204,43 @@ fn bad_flags_and_files_are_one_line_errors() {
 }
 
 #[test]
+fn a_stream_named_as_an_input_file_is_an_error_not_a_hang() {
+    // /dev/zero never ends: each input is read up to its kind's bound, then refused.
+    for (args, want) in [
+        (
+            &["eval", "--games", "1", "--physics", "/dev/zero"][..],
+            "cannot read physics file /dev/zero: larger than 64 MiB",
+        ),
+        (
+            &[
+                "eval",
+                "--games",
+                "1",
+                "--agent",
+                "pb-cnn",
+                "--prior",
+                "/dev/zero",
+            ][..],
+            "/dev/zero: larger than 256 MiB",
+        ),
+        (
+            &[
+                "eval",
+                "--games",
+                "1",
+                "--agent",
+                "a3c",
+                "--model",
+                "/dev/zero",
+            ][..],
+            "/dev/zero: larger than 256 MiB",
+        ),
+    ] {
+        fails_with(args, want);
+    }
+}
+
+#[test]
 fn rules_output_is_a_valid_physics_file() {
     let (code, out, _) = pbbot(&["rules", "--preset", "flappy-classic"]);
     assert_eq!(code, 0);

@@ -131,7 +131,7 @@ pub fn read_meta(bytes: &[u8], name: &str) -> Result<Meta, CheckpointError> {
 /// architecture, preprocessing or shape.
 pub fn load(path: &Path, device: &Device) -> Result<(PriorNet, Meta), CheckpointError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io {
+    let bytes = files::read_bounded(path, files::MODEL_LIMIT).map_err(|e| CheckpointError::Io {
         path: name.clone(),
         message: e.to_string(),
     })?;

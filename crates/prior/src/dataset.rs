@@ -179,10 +179,11 @@ impl Dataset {
     /// game's frames are consecutive.
     pub fn load(path: &Path) -> Result<Dataset, DatasetError> {
         let name = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| DatasetError::Io {
-            path: name.clone(),
-            message: e.to_string(),
-        })?;
+        let bytes =
+            files::read_bounded(path, files::DATASET_LIMIT).map_err(|e| DatasetError::Io {
+                path: name.clone(),
+                message: e.to_string(),
+            })?;
         let ds: Dataset = serde_json::from_slice(&bytes).map_err(|e| DatasetError::Corrupt {
             path: name.clone(),
             message: e.to_string(),

@@ -40,7 +40,7 @@ pub fn append(path: &Path, game: &HumanGame) -> std::io::Result<()> {
 
 /// The games in `path` and the number of lines that were not games (e.g. a torn last line).
 pub fn read(path: &Path) -> std::io::Result<(Vec<HumanGame>, usize)> {
-    let text = std::fs::read_to_string(path)?;
+    let text = files::read_bounded_text(path, files::TEXT_LIMIT)?;
     let mut games = Vec::new();
     let mut bad = 0;
     for line in text.lines().filter(|l| !l.trim().is_empty()) {

@@ -52,7 +52,7 @@ impl<N: Network> Hooks<N> for Watcher<N> {
 /// Keeps the rows of an old curve up to `frames` (a resumed run rewrites what follows).
 fn old_curve(path: &Path, frames: u64) -> String {
     let mut csv = format!("{CURVE_HEADER}\n");
-    if let Ok(old) = std::fs::read_to_string(path) {
+    if let Ok(old) = files::read_bounded_text(path, files::TEXT_LIMIT) {
         for line in old.lines().skip(1) {
             let f = line.split(',').next().and_then(|f| f.parse::<u64>().ok());
             if f.is_some_and(|f| f <= frames) {

@@ -71,7 +71,7 @@ pub(crate) fn run(a: TrainPriorArgs) -> Result<()> {
         .loss_csv
         .clone()
         .unwrap_or_else(|| a.out.with_extension("loss.csv"));
-    let csv = match (a.resume, std::fs::read_to_string(&path)) {
+    let csv = match (a.resume, files::read_bounded_text(&path, files::TEXT_LIMIT)) {
         (true, Ok(old)) => old,
         _ => "epoch,samples,train_loss,heldout_loss,wall_s\n".to_string(),
     };
