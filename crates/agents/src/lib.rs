@@ -44,7 +44,8 @@ pub fn positive(field: &str, x: f64) -> Result<f64, AgentError> {
         Ok(x)
     } else {
         Err(AgentError::Setting(format!(
-            "{field} must be a positive number, got {x}"
+            "{field} must be a positive number, got {}",
+            flappy::shown_number(x)
         )))
     }
 }
@@ -246,8 +247,9 @@ impl AgentSpec {
         match self.budget {
             Budget::Millis(ms) if !(ms.is_finite() && ms > 0.0 && ms <= Budget::MAX_MILLIS) => {
                 Err(AgentError::Setting(format!(
-                    "the budget must be a positive number of milliseconds up to {}, got {ms}",
-                    Budget::MAX_MILLIS
+                    "the budget must be a positive number of milliseconds up to {}, got {}",
+                    Budget::MAX_MILLIS,
+                    flappy::shown_number(ms)
                 )))
             }
             Budget::Samples(n) if !(1..=Budget::MAX_SAMPLES).contains(&n) => {

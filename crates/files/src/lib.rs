@@ -57,6 +57,17 @@ pub fn read_bounded_text(path: &Path, limit: u64) -> std::io::Result<String> {
     })
 }
 
+/// [`read_bounded_text`] for a file a resumed run appends to: `None` where there is no file
+/// yet (a run that starts afresh), an error where there is one that cannot be read, so the
+/// caller does not write over what it holds.
+pub fn read_existing_text(path: &Path, limit: u64) -> std::io::Result<Option<String>> {
+    match read_bounded_text(path, limit) {
+        Ok(text) => Ok(Some(text)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
 /// A byte count as people write it: `64 MiB`, `1 GiB`, `512 bytes`.
 fn size_text(bytes: u64) -> String {
     const UNITS: [(&str, u64); 3] = [("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)];

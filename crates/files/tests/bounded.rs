@@ -2,6 +2,7 @@
 //! and no hang on a stream that never ends.
 
 use std::io::ErrorKind;
+use std::path::Path;
 
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("pbbot-bounded-{}", std::process::id()));
@@ -66,4 +67,24 @@ fn text_that_is_not_utf8_a_folder_and_a_missing_file_are_errors() {
             .kind(),
         ErrorKind::NotFound
     );
+}
+
+#[test]
+fn an_existing_file_is_read_a_missing_one_is_none_and_a_bad_one_an_error() {
+    let path = scratch("curve.csv");
+    std::fs::write(&path, "frames,score\n10,1\n").unwrap();
+    assert_eq!(
+        files::read_existing_text(&path, 100).unwrap().as_deref(),
+        Some("frames,score\n10,1\n")
+    );
+    assert_eq!(
+        files::read_existing_text(&scratch("no-curve.csv"), 100).unwrap(),
+        None
+    );
+    // A resumed run must not write a fresh file over one it could not read.
+    let err = files::read_existing_text(Path::new("/dev/zero"), 100).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::FileTooLarge);
+    std::fs::write(&path, [0xff, 0xfe]).unwrap();
+    let err = files::read_existing_text(&path, 100).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::InvalidData);
 }

@@ -33,5 +33,5 @@ pub use game::{
     game_seed, hover_flap_rate, splitmix64,
 };
 pub use rules::{
-    Ceiling, FlapMode, MAX_FLAP_PATH, MAX_PIPES, PipeSpawn, Preset, Rules, RulesError,
+    Ceiling, FlapMode, MAX_FLAP_PATH, MAX_PIPES, PipeSpawn, Preset, Rules, RulesError, shown_number,
 };

@@ -17,6 +17,8 @@ use thiserror::Error;
 
 mod validate;
 
+pub use validate::shown_number;
+
 /// Most pipes that can exist at once; rule sets that would need more are rejected.
 pub const MAX_PIPES: usize = 8;
 /// Longest `flap_path`.

@@ -176,6 +176,14 @@ fn bad_flags_and_files_are_one_line_errors() {
         "--games",
     );
     fails_with(&["eval", "--preset", "mario"], "unknown preset `mario`");
+    // A bench of days is refused, and a number far out of range is shown short.
+    fails_with(&["bench", "--scale", "1e9"], "got 5 and 1e9");
+    fails_with(
+        &["bench", "--repeats", "100000"],
+        "--repeats must be 1 to 1000",
+    );
+    let err = fails_with(&["eval", "--horizon-pipes", "1e300"], "got 1e300");
+    assert!(err.len() < 200, "a long number is not printed whole: {err}");
     let err = fails_with(
         &["eval", "--physics", "/no/such/file.toml"],
         "cannot read physics file",
@@ -433,6 +441,29 @@ fn collect_then_train_a_tiny_prior() {
     let csv = std::fs::read_to_string(model.with_extension("loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2, "{csv}");
     assert!(model.with_extension("json").exists());
+    // Resuming beside a loss curve it cannot read fails and leaves that file as it was.
+    let bad = dir.join("bad.loss.csv");
+    std::fs::write(&bad, [0xff, 0xfe]).unwrap();
+    fails_with(
+        &[
+            "train-prior",
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            model.to_str().unwrap(),
+            "--epochs",
+            "2",
+            "--delta",
+            "5",
+            "--heldout",
+            "0.2",
+            "--resume",
+            "--loss-csv",
+            bad.to_str().unwrap(),
+        ],
+        "cannot resume the loss curve",
+    );
+    assert_eq!(std::fs::read(&bad).unwrap(), [0xff, 0xfe]);
     // No held-out set, no model: what this program writes must load.
     let none = dir.join("none.safetensors");
     fails_with(
@@ -740,6 +771,24 @@ fn train_a3c_writes_model_and_curve_resumes_and_evaluates() {
         .concat(),
         "cannot resume",
     );
+    // A curve it cannot read is not replaced by a fresh one: that would lose its rows.
+    let bad_curve = dir.join("bad.curve.csv");
+    std::fs::write(&bad_curve, [0xff, 0xfe, b'\n']).unwrap();
+    fails_with(
+        &[
+            &base[..],
+            &[
+                "--frames",
+                "20000",
+                "--resume",
+                "--curve",
+                bad_curve.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+        "cannot resume the curve",
+    );
+    assert_eq!(std::fs::read(&bad_curve).unwrap(), [0xff, 0xfe, b'\n']);
     fails_with(&["train-a3c", "--out", model_s, "--gamma", "2"], "--gamma");
     for sample in [false, true] {
         let mut args = vec![

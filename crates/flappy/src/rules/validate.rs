@@ -70,7 +70,7 @@ impl Rules {
             if value.abs() > MAX_EXTENT {
                 return Err(invalid(
                     name,
-                    format!("must be within ±{MAX_EXTENT}, got {}", shown(value)),
+                    format!("must be within ±{MAX_EXTENT}, got {}", shown_number(value)),
                 ));
             }
         }
@@ -101,7 +101,7 @@ impl Rules {
                     "flap_path",
                     format!(
                         "moves must be finite numbers within ±{MAX_EXTENT}, got {}",
-                        shown(*bad)
+                        shown_number(*bad)
                     ),
                 ));
             }
@@ -200,8 +200,9 @@ impl Rules {
 }
 
 /// A number as an error shows it: as written where it is short, in scientific notation where
-/// it is far out of range (a 1e308 in a physics file is 309 digits as `{}` prints it).
-fn shown(x: f64) -> String {
+/// it is far out of range (a 1e308 in a physics file or a flag is 309 digits as `{}` prints
+/// it).
+pub fn shown_number(x: f64) -> String {
     if x.is_finite() && x.abs() >= 1e9 {
         format!("{x:e}")
     } else {

@@ -6,6 +6,7 @@ use agents::{AgentKind, AgentSpec, Models};
 use anyhow::{Result, bail};
 use clap::Args;
 use flappy::agents::Agent;
+use flappy::shown_number;
 use planner::agent::PbAgent;
 use planner::{
     AlphaUpdate, Budget, DecisionRule, Fallback, Impulses, Mode, Options, UnseenPipes, Viability,
@@ -158,7 +159,8 @@ impl AgentArgs {
             (Some(ms), _) => {
                 if !(ms.is_finite() && ms > 0.0 && ms <= MAX_BUDGET_MS) {
                     bail!(
-                        "--budget-ms must be a positive number of milliseconds up to {MAX_BUDGET_MS}, got {ms}"
+                        "--budget-ms must be a positive number of milliseconds up to {MAX_BUDGET_MS}, got {}",
+                        shown_number(ms)
                     );
                 }
                 Budget::Millis(ms)
@@ -207,7 +209,10 @@ impl AgentArgs {
         o.expect_unseen_gap = self.expect_unseen_gap.unwrap_or(o.expect_unseen_gap);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
-                bail!("--pilot must be a fraction in [0, 1], got {f}");
+                bail!(
+                    "--pilot must be a fraction in [0, 1], got {}",
+                    shown_number(f)
+                );
             }
             o.pilot = f;
         }
@@ -222,13 +227,19 @@ impl AgentArgs {
         }
         if let Some(p) = self.horizon_pipes {
             if !(p.is_finite() && (0.0..=100.0).contains(&p)) {
-                bail!("--horizon-pipes must be a number of pipes in [0, 100], got {p}");
+                bail!(
+                    "--horizon-pipes must be a number of pipes in [0, 100], got {}",
+                    shown_number(p)
+                );
             }
             o.horizon_pipes = p;
         }
         if let Some(r) = self.refine {
             if !(0.0..=1.0).contains(&r) {
-                bail!("--refine must be a fraction in [0, 1], got {r}");
+                bail!(
+                    "--refine must be a fraction in [0, 1], got {}",
+                    shown_number(r)
+                );
             }
             o.refine = r;
         }
@@ -240,13 +251,19 @@ impl AgentArgs {
         }
         if let Some(z) = self.clearance {
             if !(z.is_finite() && (0.0..=10.0).contains(&z)) {
-                bail!("--clearance must be a number in [0, 10], got {z}");
+                bail!(
+                    "--clearance must be a number in [0, 10], got {}",
+                    shown_number(z)
+                );
             }
             o.clearance = z;
         }
         if let Some(p) = self.survival_margin {
             if !(p.is_finite() && (0.0..=1.0).contains(&p)) {
-                bail!("--survival-margin must be a chance in [0, 1], got {p}");
+                bail!(
+                    "--survival-margin must be a chance in [0, 1], got {}",
+                    shown_number(p)
+                );
             }
             o.survival_margin = p;
         }

@@ -5,6 +5,11 @@ use clap::Args;
 use flappy::{Limits, Rules};
 use std::path::PathBuf;
 
+/// The pipes a game ends at when neither `--max-score` nor `--max-frames` is given: the
+/// planners rarely crash on the default rules, and a game with no end would never finish
+/// `eval` or `play`. A larger `--max-score` (up to 4,294,967,295) plays longer.
+pub(crate) const DEFAULT_MAX_SCORE: u32 = 1000;
+
 /// Which game: a preset and an optional TOML overlay.
 #[derive(Args, Clone)]
 pub(crate) struct GameArgs {
@@ -14,7 +19,8 @@ pub(crate) struct GameArgs {
     /// TOML file overriding single fields of the preset (see `pbbot rules`).
     #[arg(long, value_name = "FILE")]
     pub physics: Option<PathBuf>,
-    /// End a game once this many pipes are passed (truncated).
+    /// End a game once this many pipes are passed (truncated). Without it or --max-frames, a
+    /// game ends at 1000 pipes: a bot that never crashes would otherwise play forever.
     #[arg(long)]
     pub max_score: Option<u32>,
     /// End a game after this many frames (truncated).
@@ -27,10 +33,38 @@ impl GameArgs {
         Ok(Rules::load(&self.preset, self.physics.as_deref())?)
     }
 
+    /// The limits asked for, or [`DEFAULT_MAX_SCORE`] pipes where neither is.
     pub(crate) fn limits(&self) -> Limits {
+        let uncapped = self.max_score.is_none() && self.max_frames.is_none();
         Limits {
-            max_score: self.max_score,
+            max_score: self.max_score.or(uncapped.then_some(DEFAULT_MAX_SCORE)),
             max_frames: self.max_frames,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn game(max_score: Option<u32>, max_frames: Option<u64>) -> GameArgs {
+        GameArgs {
+            preset: "dqn".into(),
+            physics: None,
+            max_score,
+            max_frames,
+        }
+    }
+
+    #[test]
+    fn a_game_without_limits_ends_at_the_default_cap_and_given_limits_stand() {
+        let default = game(None, None).limits();
+        assert_eq!(default.max_score, Some(DEFAULT_MAX_SCORE));
+        assert_eq!(default.max_frames, None);
+        let scored = game(Some(7), None).limits();
+        assert_eq!((scored.max_score, scored.max_frames), (Some(7), None));
+        // A frame limit alone already ends every game: no pipe cap is added to it.
+        let framed = game(None, Some(300)).limits();
+        assert_eq!((framed.max_score, framed.max_frames), (None, Some(300)));
     }
 }

@@ -102,9 +102,21 @@ fn rollout_steps(sim: &FlappySim, opts: &Options, samples: u64, seed: u64) -> u6
     decide(sim, &[1.0, 1.0], Budget::Samples(samples), opts, seed, &[]).plan_steps
 }
 
+/// Most repetitions of each measurement `--repeats` may ask for.
+const MAX_REPEATS: usize = 1000;
+/// Largest `--scale` (each repetition 100 times the default's work).
+const MAX_SCALE: f64 = 100.0;
+
 pub(crate) fn run(a: BenchArgs) -> Result<()> {
-    if a.repeats == 0 || !(a.scale.is_finite() && a.scale > 0.0) {
-        bail!("--repeats must be ≥ 1 and --scale a positive number");
+    // Bounded so that a typo cannot start a bench of days (--scale 1 is about 0.2 s a
+    // repetition, so the largest run is some hours).
+    let scale_ok = a.scale.is_finite() && a.scale > 0.0 && a.scale <= MAX_SCALE;
+    if !(scale_ok && (1..=MAX_REPEATS).contains(&a.repeats)) {
+        bail!(
+            "--repeats must be 1 to {MAX_REPEATS} and --scale a positive number up to {MAX_SCALE}, got {} and {}",
+            a.repeats,
+            flappy::shown_number(a.scale)
+        );
     }
     let scaled = |n: f64| ((n * a.scale) as u64).max(1);
     let env_steps_per_s = rate(a.repeats, || env_steps(scaled(2e6)));

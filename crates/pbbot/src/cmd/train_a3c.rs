@@ -49,19 +49,24 @@ impl<N: Network> Hooks<N> for Watcher<N> {
     }
 }
 
-/// Keeps the rows of an old curve up to `frames` (a resumed run rewrites what follows).
-fn old_curve(path: &Path, frames: u64) -> String {
+/// Keeps the rows of an old curve up to `frames` (a resumed run rewrites what follows). A
+/// curve that is not there starts afresh; one that cannot be read is an error, since
+/// rewriting it would lose the rows it holds.
+fn old_curve(path: &Path, frames: u64) -> Result<String> {
     let mut csv = format!("{CURVE_HEADER}\n");
-    if let Ok(old) = files::read_bounded_text(path, files::TEXT_LIMIT) {
-        for line in old.lines().skip(1) {
-            let f = line.split(',').next().and_then(|f| f.parse::<u64>().ok());
-            if f.is_some_and(|f| f <= frames) {
-                csv.push_str(line);
-                csv.push('\n');
-            }
+    let old = match files::read_existing_text(path, files::TEXT_LIMIT) {
+        Ok(Some(old)) => old,
+        Ok(None) => return Ok(csv),
+        Err(e) => bail!("cannot resume the curve {}: {e}", path.display()),
+    };
+    for line in old.lines().skip(1) {
+        let f = line.split(',').next().and_then(|f| f.parse::<u64>().ok());
+        if f.is_some_and(|f| f <= frames) {
+            csv.push_str(line);
+            csv.push('\n');
         }
     }
-    csv
+    Ok(csv)
 }
 
 fn train_with<N: Network>(
@@ -75,7 +80,7 @@ fn train_with<N: Network>(
         .clone()
         .unwrap_or_else(|| a.out.with_extension("curve.csv"));
     let csv = if a.resume {
-        old_curve(&csv_path, learner.state.frames)
+        old_curve(&csv_path, learner.state.frames)?
     } else {
         format!("{CURVE_HEADER}\n")
     };

@@ -71,10 +71,15 @@ pub(crate) fn run(a: TrainPriorArgs) -> Result<()> {
         .loss_csv
         .clone()
         .unwrap_or_else(|| a.out.with_extension("loss.csv"));
-    let csv = match (a.resume, files::read_bounded_text(&path, files::TEXT_LIMIT)) {
-        (true, Ok(old)) => old,
-        _ => "epoch,samples,train_loss,heldout_loss,wall_s\n".to_string(),
+    // A resumed run appends to its loss curve; one that cannot be read is an error rather
+    // than a fresh curve written over it.
+    let old = if a.resume {
+        files::read_existing_text(&path, files::TEXT_LIMIT)
+            .map_err(|e| anyhow::anyhow!("cannot resume the loss curve {}: {e}", path.display()))?
+    } else {
+        None
     };
+    let csv = old.unwrap_or_else(|| "epoch,samples,train_loss,heldout_loss,wall_s\n".to_string());
     let mut bars = Bars {
         bar: bar(1, "train  [{bar:30}] {pos}/{len} batches {msg} {elapsed}"),
         csv,
