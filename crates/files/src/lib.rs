@@ -108,6 +108,45 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
 }
 
+/// Checks, before long work, that [`atomic_write`] will be able to save at `path`, so that a
+/// mistyped output path fails at once rather than after an hour of training or play: a
+/// stream or device must open for appending, and otherwise the folder that will hold the
+/// file must take a new one (a probe file, named as `atomic_write`'s temporaries are, is
+/// created there and removed; missing folders are created, as the write would). A folder at
+/// `path` is an error.
+pub fn check_writable(path: &Path) -> std::io::Result<()> {
+    let target = match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "is a folder, not a file",
+            ));
+        }
+        Ok(m) if !m.is_file() => {
+            std::fs::OpenOptions::new().append(true).open(path)?;
+            return Ok(());
+        }
+        // A link to a file is written where it points.
+        Ok(_) => std::fs::canonicalize(path)?,
+        Err(_) => path.to_path_buf(),
+    };
+    let dir = target
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let name = target
+        .file_name()
+        .ok_or_else(|| std::io::Error::other("not a file path"))?;
+    let probe = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    std::fs::File::create(&probe)?;
+    std::fs::remove_file(&probe)
+}
+
 /// Writes to an existing stream or device.
 fn append_in_place(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let mut f = std::fs::OpenOptions::new().append(true).open(path)?;

@@ -69,3 +69,23 @@ fn links_keep_their_targets_and_streams_are_written_in_place() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_path_that_cannot_be_written_is_found_before_the_work() {
+    let dir = std::env::temp_dir().join(format!("pbbot-writable-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A new file, in a folder that exists or will be made, is writable; the probe is gone.
+    files::check_writable(&dir.join("model.safetensors")).unwrap();
+    files::check_writable(&dir.join("new/folder/run.json")).unwrap();
+    assert!(dir.join("new/folder").is_dir());
+    let left = std::fs::read_dir(&dir).unwrap().flatten().count();
+    assert_eq!(left, 1, "only the made folder is left");
+    // A file in place of a folder, a folder in place of the file: errors, as the write's.
+    std::fs::write(dir.join("plain"), b"x").unwrap();
+    assert!(files::check_writable(&dir.join("plain/inside.json")).is_err());
+    assert!(files::check_writable(&dir.join("new")).is_err());
+    assert!(files::check_writable(std::path::Path::new("/dev/null/x")).is_err());
+    // A device is appended to, so it only has to open.
+    files::check_writable(std::path::Path::new("/dev/null")).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -10,6 +10,15 @@ pub(crate) fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     files::atomic_write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Checks that each of `paths` can be written ([`files::check_writable`]) before the work
+/// whose results go there, with the path in the error.
+pub(crate) fn check_writable<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    for path in paths {
+        files::check_writable(path).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
 /// A progress bar of `len` steps drawn with `template` (indicatif's syntax).
 pub(crate) fn bar(len: u64, template: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);

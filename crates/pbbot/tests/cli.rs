@@ -176,6 +176,23 @@ fn bad_flags_and_files_are_one_line_errors() {
         "--games",
     );
     fails_with(&["eval", "--preset", "mario"], "unknown preset `mario`");
+    // An output path that cannot be written fails before the games, not after them.
+    fails_with(
+        &["collect", "--frames", "100000", "--out", "/dev/null/d.json"],
+        "cannot write /dev/null/d.json",
+    );
+    fails_with(
+        &["eval", "--games", "1000", "--out", "/dev/null/e.json"],
+        "cannot write /dev/null/e.json",
+    );
+    fails_with(
+        &["play", "--trace", "/dev/null/t.jsonl"],
+        "cannot write /dev/null/t.jsonl",
+    );
+    fails_with(
+        &["fit", "--frames", "99999999999"],
+        "--frames must be between 1",
+    );
     // A bench of days is refused, and a number far out of range is shown short.
     fails_with(&["bench", "--scale", "1e9"], "got 5 and 1e9");
     fails_with(

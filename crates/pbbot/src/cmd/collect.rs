@@ -1,7 +1,7 @@
 //! `pbbot collect`: record play (frames, actions, game boundaries) for the CNN prior.
 
 use crate::args::{CollectArgs, check_count};
-use crate::ui::bar;
+use crate::ui::{bar, check_writable};
 use anyhow::{Context, Result};
 use prior::dataset::Dataset;
 
@@ -10,6 +10,7 @@ pub(crate) fn run(a: CollectArgs) -> Result<()> {
     check_count("--frames", a.frames as u64, 1_000_000)?;
     let rules = a.game.rules()?;
     let make = a.agent.factory()?;
+    check_writable([a.out.as_path()])?;
     let progress = bar(
         a.frames as u64,
         "collect [{bar:30}] {pos}/{len} frames, {elapsed} (eta {eta})",

@@ -2,10 +2,11 @@
 
 use crate::args::EvalArgs;
 use crate::games::{evaluate, with_threads};
-use crate::ui::{atomic_write, print_table};
+use crate::ui::{atomic_write, check_writable, print_table};
 use anyhow::{Result, bail};
 
 pub(crate) fn run(a: EvalArgs) -> Result<()> {
+    check_writable(a.out.as_deref())?;
     let summary = with_threads(a.threads, || {
         let Some(end) = a.first_game.checked_add(a.games) else {
             bail!("--first-game plus --games must fit in 64 bits");

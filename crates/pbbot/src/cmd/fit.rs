@@ -1,6 +1,6 @@
 //! `pbbot fit`: watch pb-uniform play and print the physics it fitted beside the true rules.
 
-use crate::args::FitArgs;
+use crate::args::{FitArgs, check_count};
 use anyhow::Result;
 use flappy::Limits;
 use flappy::arena::play_game;
@@ -8,6 +8,8 @@ use planner::agent::{PbAgent, UniformPrior};
 use planner::{Budget, Options};
 
 pub(crate) fn run(a: FitArgs) -> Result<()> {
+    // A million frames is some minutes of play at N = 256; the fit has long settled by then.
+    check_count("--frames", a.frames, 1_000_000)?;
     let rules = a.game.rules()?;
     let mut agent = PbAgent::new(
         "pb-uniform",

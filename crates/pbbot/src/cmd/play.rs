@@ -1,7 +1,7 @@
 //! `pbbot play`: one game, with an optional decision trace, fitted model and GIF.
 
 use crate::args::PlayArgs;
-use crate::ui::atomic_write;
+use crate::ui::{atomic_write, check_writable};
 use anyhow::{Result, bail};
 use flappy::agents::Agent;
 use flappy::arena::play_game;
@@ -57,6 +57,7 @@ pub(crate) fn run(a: PlayArgs) -> Result<()> {
     if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0) {
         bail!("--gif-seconds must be a positive number");
     }
+    check_writable(a.trace.iter().chain(&a.gif).map(|p| p.as_path()))?;
     let plan_log: PlanLog = Arc::default();
     let trace: Arc<Mutex<Vec<u8>>> = Arc::default();
     let model_text: Arc<Mutex<String>> = Arc::default();

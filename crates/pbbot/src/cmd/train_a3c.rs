@@ -2,7 +2,7 @@
 //! periodic atomic checkpoints, resume).
 
 use crate::args::TrainA3cArgs;
-use crate::ui::bar;
+use crate::ui::{bar, check_writable};
 use a3c::checkpoint::{self, Loaded};
 use a3c::conv::PixelNet;
 use a3c::mlp::Mlp;
@@ -79,6 +79,7 @@ fn train_with<N: Network>(
         .curve
         .clone()
         .unwrap_or_else(|| a.out.with_extension("curve.csv"));
+    check_writable([a.out.as_path(), csv_path.as_path()])?;
     let csv = if a.resume {
         old_curve(&csv_path, learner.state.frames)?
     } else {

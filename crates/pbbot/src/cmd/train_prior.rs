@@ -1,7 +1,7 @@
 //! `pbbot train-prior`: fit the CNN prior by MSE on next-Δ action counts, with progress and a loss curve.
 
 use crate::args::{OptimizerArg, TrainPriorArgs, check_count};
-use crate::ui::bar;
+use crate::ui::{bar, check_writable};
 use anyhow::{Result, bail};
 use files::atomic_write;
 use indicatif::ProgressBar;
@@ -71,6 +71,7 @@ pub(crate) fn run(a: TrainPriorArgs) -> Result<()> {
         .loss_csv
         .clone()
         .unwrap_or_else(|| a.out.with_extension("loss.csv"));
+    check_writable([a.out.as_path(), path.as_path()])?;
     // A resumed run appends to its loss curve; one that cannot be read is an error rather
     // than a fresh curve written over it.
     let old = if a.resume {
