@@ -180,21 +180,30 @@ impl Config {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("--{name} must be a positive number, got {v}"))
+                Err(format!(
+                    "--{name} must be a positive number, got {}",
+                    flappy::shown_number(v)
+                ))
             }
         };
         let unit = |name: &str, v: f64| {
             if (0.0..=1.0).contains(&v) {
                 Ok(())
             } else {
-                Err(format!("--{name} must be in [0, 1], got {v}"))
+                Err(format!(
+                    "--{name} must be in [0, 1], got {}",
+                    flappy::shown_number(v)
+                ))
             }
         };
         let non_negative = |name: &str, v: f64| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(format!("--{name} must be a number ≥ 0, got {v}"))
+                Err(format!(
+                    "--{name} must be a number ≥ 0, got {}",
+                    flappy::shown_number(v)
+                ))
             }
         };
         if self.frames == 0 {

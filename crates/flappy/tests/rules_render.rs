@@ -104,6 +104,8 @@ fn bad_configs_name_the_field() {
             "`gravity`: must be within ±10000, got 1e300",
         ),
         ("flap_mode = \"path\"\nflap_path = [-1e300]", "got -1e300"),
+        ("pipe_speed = -1e300", "must be > 0, got -1e300"),
+        ("flap_noise_std = -1e-300", "must be >= 0, got -1e-300"),
         ("flap_mode = \"path\"", "`flap_path`"),
         ("flap_mode = \"path\"\nflap_path = [3, -1]", "`flap_path`"),
         ("flap_mode = \"path\"\nflap_path = [-1, -1]", "climbs only"),
@@ -112,7 +114,21 @@ fn bad_configs_name_the_field() {
         let err = error_of(text);
         assert!(err.contains(want), "{text:?} gave {err:?}, wanted {want:?}");
         assert!(!err.contains('\n'), "error must be one line: {err:?}");
+        assert!(err.len() < 300, "a far-out number is shown short: {err:?}");
     }
+}
+
+#[test]
+fn numbers_far_from_one_are_shown_short_and_others_as_written() {
+    let shown = flappy::shown_number;
+    assert_eq!(shown(1.5), "1.5");
+    assert_eq!(shown(-0.25), "-0.25");
+    assert_eq!(shown(0.0), "0");
+    assert_eq!(shown(123456.0), "123456");
+    assert_eq!(shown(1e300), "1e300");
+    assert_eq!(shown(-1e-300), "-1e-300");
+    assert_eq!(shown(f64::NAN), "NaN");
+    assert_eq!(shown(f64::INFINITY), "inf");
 }
 
 #[test]

@@ -202,6 +202,31 @@ fn bad_flags_and_files_are_one_line_errors() {
     let err = fails_with(&["eval", "--horizon-pipes", "1e300"], "got 1e300");
     assert!(err.len() < 200, "a long number is not printed whole: {err}");
     let err = fails_with(
+        &[
+            "train-a3c",
+            "--out",
+            "/tmp/pbbot-never.safetensors",
+            "--gamma",
+            "1e300",
+        ],
+        "got 1e300",
+    );
+    assert!(err.len() < 200, "a long number is not printed whole: {err}");
+    // An --out of its own: were the check to pass, nothing lands in results/paper.
+    let out = std::env::temp_dir().join(format!("pbbot-eps-{}", std::process::id()));
+    let err = fails_with(
+        &[
+            "experiment",
+            "paper",
+            "--epsilons",
+            "1e300",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "got 1e300",
+    );
+    assert!(err.len() < 200, "a long number is not printed whole: {err}");
+    let err = fails_with(
         &["eval", "--physics", "/no/such/file.toml"],
         "cannot read physics file",
     );

@@ -62,7 +62,10 @@ impl Rules {
         ];
         for (name, value) in positive {
             if value <= 0.0 {
-                return Err(invalid(name, format!("must be > 0, got {value}")));
+                return Err(invalid(
+                    name,
+                    format!("must be > 0, got {}", shown_number(value)),
+                ));
             }
         }
         // Every length and speed within a screen of a sane size (renderers allocate by it).
@@ -79,7 +82,10 @@ impl Rules {
             ("gravity_noise_std", self.gravity_noise_std),
         ] {
             if value < 0.0 {
-                return Err(invalid(name, format!("must be >= 0, got {value}")));
+                return Err(invalid(
+                    name,
+                    format!("must be >= 0, got {}", shown_number(value)),
+                ));
             }
         }
         if self.ground_y <= 0.0 || self.ground_y > self.screen_height {
@@ -200,10 +206,11 @@ impl Rules {
 }
 
 /// A number as an error shows it: as written where it is short, in scientific notation where
-/// it is far out of range (a 1e308 in a physics file or a flag is 309 digits as `{}` prints
-/// it).
+/// it is far from 1 (a 1e308 in a physics file or a flag is 309 digits as `{}` prints it, and
+/// a 1e-300 is 301).
 pub fn shown_number(x: f64) -> String {
-    if x.is_finite() && x.abs() >= 1e9 {
+    let far = x.abs() >= 1e9 || (x != 0.0 && x.abs() < 1e-6);
+    if x.is_finite() && far {
         format!("{x:e}")
     } else {
         format!("{x}")

@@ -14,7 +14,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
     if !(a.budget_ms.is_finite() && a.budget_ms > 0.0 && a.budget_ms <= MAX_BUDGET_MS) {
         bail!(
             "--budget-ms must be a positive number of milliseconds up to {MAX_BUDGET_MS}, got {}",
-            a.budget_ms
+            flappy::shown_number(a.budget_ms)
         );
     }
     let game = GameArgs {

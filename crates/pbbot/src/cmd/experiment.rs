@@ -67,8 +67,9 @@ fn paper(a: PaperArgs) -> Result<()> {
     for &ms in &s.epsilons_ms {
         if !(ms.is_finite() && ms > 0.0 && ms <= MAX_BUDGET_MS) {
             bail!(
-                "--epsilons must be positive milliseconds up to {}, got {ms}",
-                MAX_BUDGET_MS
+                "--epsilons must be positive milliseconds up to {}, got {}",
+                MAX_BUDGET_MS,
+                flappy::shown_number(ms)
             );
         }
     }
