@@ -7,6 +7,11 @@ use crate::game::{BirdBox, Observation, PipeView};
 use crate::rules::MAX_PIPES;
 use serde::Deserialize;
 
+/// Largest coordinate or size, in pixels, a message may give: far beyond any screen, yet small
+/// enough that the fit's differences and squares of positions stay exact-ish. A bird at
+/// y = 1e300 is a broken client, and one such frame would poison the session's fit.
+pub const MAX_COORDINATE: f64 = 1e6;
+
 /// Why a message is not a valid observation (one line, for the client).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{0}")]
@@ -40,8 +45,14 @@ impl BirdMessage {
             if points.len() < 3 || points.len() > 64 {
                 return Err("bird.polygon needs 3 to 64 points".into());
             }
-            if points.iter().flatten().any(|v| !v.is_finite()) {
-                return Err("bird.polygon must be finite numbers".into());
+            if points
+                .iter()
+                .flatten()
+                .any(|v| !(v.is_finite() && v.abs() <= MAX_COORDINATE))
+            {
+                return Err(MessageError(format!(
+                    "bird.polygon must be finite numbers within ±{MAX_COORDINATE} px"
+                )));
             }
             let (mut x0, mut y0) = (f64::INFINITY, f64::INFINITY);
             let (mut x1, mut y1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
@@ -133,8 +144,11 @@ impl ObservationMessage {
             screen.0,
             screen.1,
         ];
-        if nums.iter().any(|v| !v.is_finite()) || bird.w <= 0.0 || bird.h <= 0.0 {
-            return Err("bird, ground_y and screen must be finite, sizes positive".into());
+        let in_range = |v: &f64| v.is_finite() && v.abs() <= MAX_COORDINATE;
+        if !nums.iter().all(in_range) || bird.w <= 0.0 || bird.h <= 0.0 {
+            return Err(MessageError(format!(
+                "bird, ground_y and screen must be finite numbers within ±{MAX_COORDINATE} px, sizes positive"
+            )));
         }
         if screen.0 <= 0.0 || screen.1 <= 0.0 {
             return Err("screen width and height must be positive".into());
@@ -146,9 +160,9 @@ impl ObservationMessage {
         for p in &self.pipes {
             let top = p.gap_top.unwrap_or(f64::NEG_INFINITY);
             let bottom = p.gap_bottom.unwrap_or(f64::INFINITY);
-            let finite_or_absent = |v: Option<f64>| v.is_none_or(f64::is_finite);
-            let finite = p.x.is_finite()
-                && p.width.is_finite()
+            let finite_or_absent = |v: Option<f64>| v.is_none_or(|v| in_range(&v));
+            let finite = in_range(&p.x)
+                && in_range(&p.width)
                 && finite_or_absent(p.gap_top)
                 && finite_or_absent(p.gap_bottom);
             if !finite
@@ -156,9 +170,9 @@ impl ObservationMessage {
                 || bottom <= top
                 || p.width <= 0.0
             {
-                return Err(
-                    "each pipe needs finite x, width > 0, a gap_top or a gap_bottom, and gap_bottom > gap_top".into(),
-                );
+                return Err(MessageError(format!(
+                    "each pipe needs x, width > 0, a gap_top or a gap_bottom (numbers within ±{MAX_COORDINATE} px), and gap_bottom > gap_top"
+                )));
             }
             pipes.push(PipeView {
                 x: p.x,

@@ -41,9 +41,10 @@ impl Hints {
             });
         }
         if let Some(d) = msg.get("death_y") {
-            match d.as_f64().filter(|d| d.is_finite()) {
+            let bound = flappy::message::MAX_COORDINATE;
+            match d.as_f64().filter(|d| d.is_finite() && d.abs() <= bound) {
                 Some(d) => self.death_y = Some(d),
-                None => return Err("death_y must be a finite number".into()),
+                None => return Err(format!("death_y must be a number within ±{bound} px")),
             }
         }
         Ok(())
@@ -342,6 +343,10 @@ mod fuzz {
             let r = replies(&lines);
             prop_assert_eq!(r.len(), lines.len() + 3);
             prop_assert!(r[2]["type"] == "action" || r[2]["type"] == "error", "{:?}", r[2]);
+            // A number no screen has is refused, not fed to the fit.
+            if x.abs() > flappy::message::MAX_COORDINATE {
+                prop_assert_eq!(&r[2]["type"], "error", "{:?}", r[2]);
+            }
         }
     }
 }
