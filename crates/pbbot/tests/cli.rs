@@ -193,6 +193,16 @@ fn bad_flags_and_files_are_one_line_errors() {
         &["fit", "--frames", "99999999999"],
         "--frames must be between 1",
     );
+    fails_with(
+        &[
+            "play",
+            "--gif",
+            "/tmp/pbbot-never.gif",
+            "--gif-seconds",
+            "1e300",
+        ],
+        "--gif-seconds must be a positive number of seconds up to 600",
+    );
     // A bench of days is refused, and a number far out of range is shown short.
     fails_with(&["bench", "--scale", "1e9"], "got 5 and 1e9");
     fails_with(

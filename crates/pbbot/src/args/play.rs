@@ -71,7 +71,7 @@ pub(crate) struct PlayArgs {
     /// Keep every K-th frame in the GIF (the game runs at 30 fps).
     #[arg(long, default_value_t = 2)]
     pub gif_every: usize,
-    /// Longest stretch of the game the GIF shows, in seconds from the start.
+    /// Longest stretch of the game the GIF shows, in seconds from the start (at most 600).
     #[arg(long, default_value_t = 20.0)]
     pub gif_seconds: f64,
 }

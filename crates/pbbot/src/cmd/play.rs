@@ -15,10 +15,12 @@ const GIF_PLANS: usize = 16;
 /// Each decision's recorded plans and the fitted pipe speed (px per frame) to draw them with.
 type PlanLog = Arc<Mutex<Vec<(Vec<planner::record::Trajectory>, f64)>>>;
 
-/// A PB agent that keeps each decision's recorded plans (for the GIF overlay).
+/// A PB agent that keeps each decision's recorded plans (for the GIF overlay), for the first
+/// `frames` decisions only: the GIF shows no more, and a 1000-pipe game has 37,000.
 struct PlanLogger {
     inner: PbAgent,
     log: PlanLog,
+    frames: usize,
 }
 
 impl Agent for PlanLogger {
@@ -38,10 +40,10 @@ impl Agent for PlanLogger {
     ) -> flappy::Action {
         let a = self.inner.act(obs, frames);
         let dx = self.inner.observer().model().pipe_speed.mean;
-        self.log
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .push((self.inner.last_plans().to_vec(), dx));
+        let mut log = self.log.lock().unwrap_or_else(|e| e.into_inner());
+        if log.len() < self.frames {
+            log.push((self.inner.last_plans().to_vec(), dx));
+        }
         a
     }
     fn stats(&self) -> flappy::agents::AgentStats {
@@ -54,9 +56,10 @@ pub(crate) fn run(a: PlayArgs) -> Result<()> {
     if a.gif_every == 0 {
         bail!("--gif-every must be at least 1");
     }
-    if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0) {
-        bail!("--gif-seconds must be a positive number");
+    if !(a.gif_seconds.is_finite() && a.gif_seconds > 0.0 && a.gif_seconds <= 600.0) {
+        bail!("--gif-seconds must be a positive number of seconds up to 600");
     }
+    let gif_frames = (a.gif_seconds * 30.0).round() as usize;
     check_writable(a.trace.iter().chain(&a.gif).map(|p| p.as_path()))?;
     let plan_log: PlanLog = Arc::default();
     let trace: Arc<Mutex<Vec<u8>>> = Arc::default();
@@ -89,6 +92,7 @@ pub(crate) fn run(a: PlayArgs) -> Result<()> {
             Box::new(PlanLogger {
                 inner: agent.with_plan_recording(GIF_PLANS),
                 log: plan_log.clone(),
+                frames: gif_frames,
             })
         } else {
             Box::new(agent)
@@ -133,7 +137,7 @@ pub(crate) fn run(a: PlayArgs) -> Result<()> {
         };
         let options = experiment::gif::GifOptions {
             every: a.gif_every,
-            max_frames: (a.gif_seconds * 30.0).round() as usize,
+            max_frames: gif_frames,
             ..Default::default()
         };
         let n = experiment::gif::write_replay_with(
