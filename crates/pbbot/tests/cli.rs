@@ -956,6 +956,23 @@ fn the_default_models_resolve_from_any_working_directory() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // A copy of the binary outside the repository (as `cargo install` makes) still finds
+    // them, in the checkout it was built from.
+    let copy = elsewhere.join("bin/pbbot");
+    std::fs::create_dir_all(copy.parent().unwrap()).unwrap();
+    if std::fs::hard_link(env!("CARGO_BIN_EXE_pbbot"), &copy).is_err() {
+        std::fs::copy(env!("CARGO_BIN_EXE_pbbot"), &copy).unwrap();
+    }
+    let out = Command::new(&copy)
+        .args(["prior"])
+        .current_dir(&elsewhere)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     std::fs::remove_dir_all(&elsewhere).ok();
 }
 

@@ -43,15 +43,17 @@ pub(crate) fn check_count(flag: &str, n: u64, max: u64) -> Result<()> {
 }
 
 /// Where a shipped model is: `path` as given if it exists (or is not one of the shipped
-/// defaults); otherwise, for a default path, the copy in the repository the running binary
-/// was built in (`target/<profile>/pbbot` → the repository root), so the defaults work from
-/// any directory.
+/// defaults); otherwise, for a default path, the copy beside the running binary
+/// (`target/<profile>/pbbot` → the repository root), else the one in the repository the
+/// binary was built from, so the defaults work from any directory and from a copy of the
+/// binary (`cargo install --path crates/pbbot`, a copy in `~/bin`) while that checkout exists.
 pub(crate) fn shipped(path: &std::path::Path) -> PathBuf {
     let is_default =
         path == std::path::Path::new(DEFAULT_PRIOR) || path == std::path::Path::new(DEFAULT_A3C);
     if path.exists() || !is_default {
         return path.to_path_buf();
     }
+    let build_root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
     let beside_binary = std::env::current_exe().ok().and_then(|exe| {
         exe.ancestors()
             .skip(1)
@@ -59,7 +61,9 @@ pub(crate) fn shipped(path: &std::path::Path) -> PathBuf {
             .map(|dir| dir.join(path))
             .find(|candidate| candidate.exists())
     });
-    beside_binary.unwrap_or_else(|| path.to_path_buf())
+    beside_binary
+        .or_else(|| Some(build_root.join(path)).filter(|p| p.exists()))
+        .unwrap_or_else(|| path.to_path_buf())
 }
 
 /// Bots that think about physics: probabilistic-programming agents for Flappy Bird.
