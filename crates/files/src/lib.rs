@@ -130,21 +130,25 @@ pub fn check_writable(path: &Path) -> std::io::Result<()> {
         Ok(_) => std::fs::canonicalize(path)?,
         Err(_) => path.to_path_buf(),
     };
-    let dir = target
+    let (_, _, probe) = temporary_beside(&target)?;
+    std::fs::File::create(&probe)?;
+    std::fs::remove_file(&probe)
+}
+
+/// The folder that holds `path` (made if missing), the prefix of its temporaries
+/// (`.NAME.`) and this process's temporary (`.NAME.PID.tmp`) there.
+fn temporary_beside(path: &Path) -> std::io::Result<(&Path, String, std::path::PathBuf)> {
+    let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
-    let name = target
+    let name = path
         .file_name()
         .ok_or_else(|| std::io::Error::other("not a file path"))?;
-    let probe = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    std::fs::File::create(&probe)?;
-    std::fs::remove_file(&probe)
+    let prefix = format!(".{}.", name.to_string_lossy());
+    let tmp = dir.join(format!("{prefix}{}.tmp", std::process::id()));
+    Ok((dir, prefix, tmp))
 }
 
 /// Writes to an existing stream or device.
@@ -156,17 +160,8 @@ fn append_in_place(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// The temporary-file-and-rename write of [`atomic_write`].
 fn replace(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::other("not a file path"))?;
-    let prefix = format!(".{}.", name.to_string_lossy());
+    let (dir, prefix, tmp) = temporary_beside(path)?;
     remove_stale_temporaries(dir, &prefix);
-    let tmp = dir.join(format!("{prefix}{}.tmp", std::process::id()));
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
