@@ -1259,7 +1259,7 @@ fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
             d.chances
         );
         // The action taken is never clearly less likely to survive than the other.
-        assert!(d.chances[d.action] + planner::SURVIVAL_MARGIN >= d.chances[1 - d.action]);
+        assert!(d.chances[d.action] + with.survival_margin >= d.chances[1 - d.action]);
         // What the next decision carries begins with what was done.
         assert!(
             d.kept.iter().all(|p| usize::from(p[0]) == d.action),

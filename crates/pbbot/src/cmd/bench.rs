@@ -40,10 +40,11 @@ struct Report {
     /// (what the default plans at on noiseless rules), one core.
     plans_per_ms_eps1_5_viability: f64,
     /// Survival passes per second (`--survival-grid true`) over the mid-game world with
-    /// gravity's noise, one core; one pass serves up to 40 decisions.
+    /// gravity's noise, with the unseen pipes as the span of the gaps seen
+    /// (`--expect-unseen-gap false`), one core; one pass serves up to 40 decisions.
     survival_passes_per_s: f64,
-    /// The same passes taking the chance over the next unseen pipe's gap
-    /// (`--expect-unseen-gap true`: a sweep per gap seen, up to 8), measured in the same run.
+    /// The same passes taking the chance over the next unseen pipe's gap (the default,
+    /// `--expect-unseen-gap true`: a sweep per gap seen, up to 8), measured in the same run.
     survival_passes_per_s_expecting: f64,
     /// Median of single-stack CNN forward passes (batch 1), milliseconds.
     prior_forward_ms: f64,
@@ -208,7 +209,10 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
             passes
         })
     };
-    let survival_passes_per_s = pass_rate(&longer);
+    let survival_passes_per_s = pass_rate(&Options {
+        expect_unseen_gap: false,
+        ..longer
+    });
     let survival_passes_per_s_expecting = pass_rate(&Options {
         expect_unseen_gap: true,
         ..longer
@@ -281,11 +285,11 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
             report.plans_per_ms_eps1_5_viability
         );
         println!(
-            "survival passes/s (1 core)           {:>14.1}",
+            "survival passes/s, span (1 core)     {:>14.1}",
             report.survival_passes_per_s
         );
         println!(
-            "  the same, expecting the unseen gap  {:>14.1}",
+            "  expecting the unseen gap (default) {:>14.1}",
             report.survival_passes_per_s_expecting
         );
         println!(
