@@ -130,6 +130,11 @@ fn bad_flags_and_files_are_one_line_errors() {
         "possible values",
     );
     fails_with(&["eval", "--games", "abc"], "--games");
+    // A cap of nothing is no game.
+    fails_with(&["eval", "--max-score", "0"], "--max-score");
+    fails_with(&["play", "--max-frames", "0"], "--max-frames");
+    fails_with(&["demo", "--max-score", "0"], "--max-score");
+    fails_with(&["experiment", "paper", "--max-score", "0"], "--max-score");
     fails_with(&["eval", "--no-such-flag"], "--no-such-flag");
     fails_with(&["no-such-command"], "no-such-command");
     fails_with(

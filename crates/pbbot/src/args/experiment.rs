@@ -64,7 +64,7 @@ pub(crate) struct PaperArgs {
     #[arg(long)]
     pub games: Option<u64>,
     /// Games end after this many pipes, in every stage but the ε rows [default: 1000, quick: 2].
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub max_score: Option<u32>,
     /// ε values in ms, comma-separated [default: 1.5,5,10,20,30,40].
     #[arg(long, value_delimiter = ',')]

@@ -21,10 +21,11 @@ pub(crate) struct GameArgs {
     pub physics: Option<PathBuf>,
     /// End a game once this many pipes are passed (truncated). Without it or --max-frames, a
     /// game ends at 1000 pipes: a bot that never crashes would otherwise play forever.
-    #[arg(long)]
+    /// At least 1: a game capped at 0 would end before it began.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub max_score: Option<u32>,
-    /// End a game after this many frames (truncated).
-    #[arg(long)]
+    /// End a game after this many frames (truncated; at least 1).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_frames: Option<u64>,
 }
 

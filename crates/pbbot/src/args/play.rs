@@ -36,8 +36,8 @@ pub(crate) struct DemoArgs {
     /// Games per row.
     #[arg(long, default_value_t = 5)]
     pub games: u64,
-    /// Score cap per game, to keep the demo short.
-    #[arg(long, default_value_t = 100)]
+    /// Score cap per game, to keep the demo short (at least 1).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
     pub max_score: u32,
     /// ε in milliseconds.
     #[arg(long, default_value_t = 1.5)]
