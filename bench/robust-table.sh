@@ -7,7 +7,8 @@
 # Usage: bash bench/robust-table.sh [table|ablation] [PBBOT_BINARY]
 # Environment: GAMES, CAP, SAMPLES; ONLY="name ..." runs just those rows (e.g. "flap-noise");
 # THREADS=n plays n games at a time (default: all cores; results do not depend on it);
-# PER_GAME=1 writes one file per game instead (resumable; WORKERS=n WORKER=i split a row).
+# PER_GAME=1 writes one file per game instead (resumable; WORKERS=n WORKER=i split a row, and
+# runs on several cores may share a row: each game is claimed by the run that plays it).
 # OUT_DIR=dir writes the rows there instead of results/robust (the physics files are still read
 # from results/robust), so a planner's rows can sit beside another's; FLAGS="..." adds planner
 # flags to every game (e.g. FLAGS="--viability true"). EPS=ms plays under a wall-clock budget of
@@ -26,6 +27,18 @@ budget=(--budget-samples "$samples") tag=n$samples
 only=${ONLY:-}
 threads=()
 [ -n "${THREADS:-}" ] && threads=(--threads "$THREADS")
+# Claims a game for this run, so runs on other cores that share a row's folder skip it: true
+# unless a live process holds the claim (a killed run's claim is taken over).
+claim() {
+  local file=$1 holder
+  if ! (set -o noclobber; echo $$ > "$file") 2>/dev/null; then
+    holder=$(cat "$file" 2>/dev/null || true)
+    if [ -n "$holder" ] && [ "$holder" != $$ ] && kill -0 "$holder" 2>/dev/null; then
+      return 1
+    fi
+    echo $$ > "$file"
+  fi
+}
 run() {
   local name=$1; shift
   if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
@@ -39,9 +52,11 @@ run() {
     mkdir -p "$dir"
     for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
       [ -s "$dir/game-$k.json" ] && continue
+      claim "$dir/.game-$k.claim" || continue
       echo "== $name game $k"
       "$bin" eval --agent pb-uniform "${budget[@]}" --games 1 --first-game "$k" \
         --seed 0 --max-score "$cap" --threads 1 "$@" "${flags[@]}" --json --out "$dir/game-$k.json" >/dev/null
+      rm -f "$dir/.game-$k.claim"
     done
     return
   fi
