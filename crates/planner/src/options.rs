@@ -302,12 +302,11 @@ fn default_survival_margin() -> f64 {
     SURVIVAL_MARGIN
 }
 
-/// The [`Options::survival_margin`] of the planner before the margin was an option, and of
-/// [`Options::paper`] (which runs no pass): how much more likely the other first action must
-/// be to survive, by the survival pass, to overrule the sampled choice. Options saved without
-/// the field read as it. [`Options::improved`] takes 0 instead: where both chances are equal
-/// (both 1 far from any pipe) the sampled choice still stands, and any real edge is taken
-/// (a game meets thousands of such choices; at 0.05, a traced loss on noisy gravity idled
+/// The default [`Options::survival_margin`]: how much more likely the other first action must
+/// be to survive, by the survival pass, to overrule the sampled choice. Where both chances are equal (both
+/// 1 far from any pipe) the sampled choice stands. Small: overruling on the grid's error (about
+/// a percent) costs at most that error, while a real difference let through costs all of it,
+/// and a game meets thousands of such choices (at 0.05, a traced loss on noisy gravity idled
 /// where a flap was 4.3% likelier to survive, and crashed 36 frames later).
 pub const SURVIVAL_MARGIN: f64 = 0.01;
 
@@ -359,9 +358,8 @@ impl Options {
     /// ([`Options::margin_from_first_flap`]), unseen pipes as the span of the gaps seen, an
     /// initial horizon of 60 frames, plans handed to the world's pilot after a sampled
     /// prefix of up to 1 + 4 actions, and, in worlds with fitted noise, the survival pass
-    /// ([`Options::survival_grid`]) overruling a sampled choice that is less likely to
-    /// survive (no [`Options::survival_margin`]), taking the next unseen pipe gap by gap
-    /// ([`Options::expect_unseen_gap`]), and, in worlds whose fit has measured no noise, the viability pass
+    /// ([`Options::survival_grid`]) overruling a sampled choice that is clearly less likely to
+    /// survive, and, in worlds whose fit has measured no noise, the viability pass
     /// ([`Viability::Auto`]) steering the pilot. The pass stays off where the fit has noise: a
     /// screen on noisy worlds lost games with it (docs/results.md), and there the survival pass
     /// judges the first action.
@@ -403,12 +401,6 @@ impl Options {
             // against 17/20, on a drawn world with noisy gravity 19/20 at cap 200 against
             // 12/20 (docs/results.md, the noise tables).
             survival_grid: true,
-            // The pass's chances weigh the next unseen pipe gap by gap, and any edge in them
-            // overrules: on fast pipes with a narrow gap (`fast-narrow`, both noises) 19/20 at
-            // cap 1000 against 10/20 with the span and a 1% margin, and on ten drawn files 50/50
-            // at cap 200 against 49/50 (docs/results.md, "`fast-narrow` with two named options").
-            survival_margin: 0.0,
-            expect_unseen_gap: true,
             // On every noiseless row played with it, no game lost; without it PB-CNN N = 32
             // lost 9 games of 20 over 10,000 pipes (docs/results.md, the 10,000-pipe table).
             viability: Viability::Auto,
@@ -480,16 +472,9 @@ mod tests {
         assert!(fields.remove("survival_margin").is_some());
         assert!(fields.remove("expect_unseen_gap").is_some());
         let read: Options = serde_json::from_value(saved).unwrap();
-        let before = Options {
-            survival_margin: SURVIVAL_MARGIN,
-            expect_unseen_gap: false,
-            ..Options::improved()
-        };
-        assert_eq!(read, before);
-        // The default has moved on since: the expected gap, and no margin.
-        assert_ne!(read, Options::improved());
-        assert_eq!(Options::improved().survival_margin, 0.0);
-        assert!(Options::improved().expect_unseen_gap);
+        assert_eq!(read, Options::improved());
+        assert_eq!(read.survival_margin, SURVIVAL_MARGIN);
+        assert!(!read.expect_unseen_gap);
     }
 
     #[test]

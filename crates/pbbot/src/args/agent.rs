@@ -132,13 +132,12 @@ pub(crate) struct AgentArgs {
     #[arg(long)]
     pub survival_grid: Option<bool>,
     /// Override: how much more likely to survive, by the survival pass, the other first
-    /// action must be to overrule the sampled choice (a chance in [0, 1]; default 0; 0.01
-    /// plays as the planner did before the default changed).
+    /// action must be to overrule the sampled choice (a chance in [0, 1]; default 0.01).
     #[arg(long, value_name = "P")]
     pub survival_margin: Option<f64>,
     /// Override: the survival pass takes the chance over the next unseen pipe's gap (the gaps
     /// seen, known once that pipe is on screen) instead of the span of the gaps seen
-    /// (true/false; default true).
+    /// (true/false).
     #[arg(long)]
     pub expect_unseen_gap: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).

@@ -43,8 +43,8 @@ struct Report {
     /// gravity's noise, with the unseen pipes as the span of the gaps seen
     /// (`--expect-unseen-gap false`), one core; one pass serves up to 40 decisions.
     survival_passes_per_s: f64,
-    /// The same passes taking the chance over the next unseen pipe's gap (the default,
-    /// `--expect-unseen-gap true`: a sweep per gap seen, up to 8), measured in the same run.
+    /// The same passes taking the chance over the next unseen pipe's gap
+    /// (`--expect-unseen-gap true`: a sweep per gap seen, up to 8), measured in the same run.
     survival_passes_per_s_expecting: f64,
     /// Median of single-stack CNN forward passes (batch 1), milliseconds.
     prior_forward_ms: f64,
@@ -285,11 +285,11 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
             report.plans_per_ms_eps1_5_viability
         );
         println!(
-            "survival passes/s, span (1 core)     {:>14.1}",
+            "survival passes/s (1 core)           {:>14.1}",
             report.survival_passes_per_s
         );
         println!(
-            "  expecting the unseen gap (default) {:>14.1}",
+            "  the same, expecting the unseen gap  {:>14.1}",
             report.survival_passes_per_s_expecting
         );
         println!(
