@@ -3,7 +3,7 @@
 
 use crate::flappy_sim::FlappySim;
 use crate::record::{Recorder, Trajectory};
-use crate::survival::{REPASS_FRAMES, SurvivalGrid};
+use crate::survival::{CHANCE_TIE, REPASS_FRAMES, SurvivalGrid};
 use crate::{Budget, Decision, DecisionRule, Impulses, Options, decide_checked};
 use flappy::agents::{Agent, AgentStats};
 use flappy::render::FrameStack;
@@ -218,7 +218,7 @@ impl PbAgent {
         if let Some(chances) = pass.grid.chances(step, obs.bird.y, velocity) {
             let chosen = decision.action.min(1);
             let other = 1 - chosen;
-            if chances[chosen] + options.survival_margin < chances[other] {
+            if chances[chosen] + options.survival_margin.max(CHANCE_TIE) < chances[other] {
                 decision.action = other;
                 decision.overruled = true;
                 // What the next decision carries must begin with what is done now.

@@ -279,8 +279,9 @@ pub struct Options {
     pub survival_grid: bool,
     /// How much more likely (in chance to survive) the other first action must be, by the
     /// survival pass, to overrule the sampled choice ([`Options::survival_grid`]); in [0, 1].
-    /// Options saved before it existed read as [`SURVIVAL_MARGIN`], the planner they were
-    /// saved from.
+    /// A margin below [`crate::survival::CHANCE_TIE`] acts as that: the pass's rounding is no
+    /// edge. Options saved before it existed read as [`SURVIVAL_MARGIN`], the planner they
+    /// were saved from.
     #[serde(default = "default_survival_margin")]
     pub survival_margin: f64,
     /// The survival pass ([`Options::survival_grid`]) takes the chance over where the next

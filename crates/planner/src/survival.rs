@@ -35,6 +35,13 @@ const V_PAD: f64 = 1.0;
 /// not clamp the bird (px).
 const Y_PAD: f64 = 60.0;
 
+/// Two first actions whose chances differ by less than this are tied: the pass keeps its
+/// values and node weights in f32, whose steps near 1 are 6e-8, so rounding alone leaves
+/// chances a few of those apart. Without it a margin of 0 lets rounding overrule the sampled
+/// choice wherever both chances are 1 (a traced `gravity-noise` loss was overruled 17 times
+/// in its last 80 frames by differences of 3e-8, each time to idle).
+pub const CHANCE_TIE: f64 = 1e-6;
+
 /// Frames one pass serves at most: the agent runs a new pass after this many frames.
 pub const REPASS_FRAMES: usize = 40;
 

@@ -1283,6 +1283,36 @@ fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
 }
 
 #[test]
+fn with_no_survival_margin_rounding_is_a_tie_and_only_a_real_edge_overrules() {
+    // Far from pipes both first actions' chances are 1, but the pass's f32 sums leave them a
+    // few steps of 6e-8 apart; with a margin of 0 that rounding must not decide.
+    let noisy = Rules {
+        gravity_noise_std: 0.1,
+        ..Preset::Dqn.rules()
+    };
+    let eager = Options {
+        survival_margin: 0.0,
+        ..Options::improved()
+    };
+    let decisions = decisions_of(&noisy, eager);
+    let judged = judged_by_the_pass(&decisions);
+    let near_ties = judged
+        .iter()
+        .filter(|d| (d.chances[0] - d.chances[1]).abs() < planner::survival::CHANCE_TIE)
+        .count();
+    assert!(near_ties > 0, "no tied chances to test on");
+    for d in &judged {
+        let edge = d.chances[d.action] - d.chances[1 - d.action];
+        if d.overruled {
+            assert!(edge > planner::survival::CHANCE_TIE, "{:?}", d.chances);
+        } else {
+            // Not overruled: the sampled choice was not beaten by more than a tie.
+            assert!(edge >= -planner::survival::CHANCE_TIE, "{:?}", d.chances);
+        }
+    }
+}
+
+#[test]
 fn a_new_pipe_calls_for_a_new_survival_pass_even_where_it_shows_where_the_last_one_did() {
     // On the dqn rules pipes are 144 px apart and move 4 px a frame, so every new pipe first
     // shows at the x its predecessor first showed at, 36 frames earlier. A pass must still be
@@ -1343,7 +1373,7 @@ fn a_new_pipe_calls_for_a_new_survival_pass_even_where_it_shows_where_the_last_o
 }
 
 #[test]
-fn with_the_expected_gap_and_no_margin_the_action_taken_is_the_likelier_one() {
+fn with_the_expected_gap_and_no_margin_the_action_taken_is_the_likelier_one_up_to_rounding() {
     let strict = Options {
         expect_unseen_gap: true,
         survival_margin: 0.0,
@@ -1358,7 +1388,7 @@ fn with_the_expected_gap_and_no_margin_the_action_taken_is_the_likelier_one() {
     let with_chances = judged_by_the_pass(&judged);
     for d in &with_chances {
         assert!(
-            d.chances[d.action] >= d.chances[1 - d.action],
+            d.chances[d.action] + planner::survival::CHANCE_TIE >= d.chances[1 - d.action],
             "{:?}",
             d.chances
         );
