@@ -365,6 +365,8 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         "0",
         "--expect-unseen-gap",
         "true",
+        "--exact-first-move",
+        "true",
         "--out",
         file.to_str().unwrap(),
     ]);
@@ -375,6 +377,7 @@ fn eval_out_is_written_and_fit_prints_the_model() {
     assert_eq!(v["options"]["clearance"], 3.0);
     assert_eq!(v["options"]["survival_margin"], 0.0);
     assert_eq!(v["options"]["expect_unseen_gap"], true);
+    assert_eq!(v["options"]["exact_first_move"], true);
     assert_eq!(v["options"]["pilot"], 1.0, "the improved mode's");
     let (code, out, _) = pbbot(&["fit", "--frames", "200"]);
     assert_eq!(code, 0);

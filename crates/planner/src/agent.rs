@@ -215,7 +215,12 @@ impl PbAgent {
         pass.newest_x = newest_x;
         let step = (self.frame - pass.frame) as usize;
         let velocity = self.observer.velocity();
-        if let Some(chances) = pass.grid.chances(step, obs.bird.y, velocity) {
+        let chances = if options.exact_first_move {
+            pass.grid.exact_chances(step, obs.bird.y, velocity)
+        } else {
+            pass.grid.chances(step, obs.bird.y, velocity)
+        };
+        if let Some(chances) = chances {
             let chosen = decision.action.min(1);
             let other = 1 - chosen;
             if chances[chosen] + options.survival_margin.max(CHANCE_TIE) < chances[other] {

@@ -293,6 +293,13 @@ pub struct Options {
     /// safe. Options saved before it existed read as false.
     #[serde(default)]
     pub expect_unseen_gap: bool,
+    /// The survival pass ([`Options::survival_grid`]) judges the first move of each action by
+    /// the noise's exact chance to keep the bird inside the next frame's band
+    /// ([`crate::survival::SurvivalGrid::exact_chances`]). false = by the pass's rules'
+    /// nodes, whose outermost for gravity is 1.73σ out: a lip 2.5σ away is judged certain to
+    /// be passed. Options saved before it existed read as false.
+    #[serde(default)]
+    pub exact_first_move: bool,
 }
 
 fn viability_off() -> Viability {
@@ -349,6 +356,7 @@ impl Options {
             survival_grid: false,
             survival_margin: SURVIVAL_MARGIN,
             expect_unseen_gap: false,
+            exact_first_move: false,
         }
     }
 
@@ -467,15 +475,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn options_saved_before_the_margin_and_the_expected_gap_read_as_the_planner_they_came_from() {
+    fn options_saved_before_the_survival_pass_options_read_as_the_planner_they_came_from() {
         let mut saved = serde_json::to_value(Options::improved()).unwrap();
         let fields = saved.as_object_mut().unwrap();
         assert!(fields.remove("survival_margin").is_some());
         assert!(fields.remove("expect_unseen_gap").is_some());
+        assert!(fields.remove("exact_first_move").is_some());
         let read: Options = serde_json::from_value(saved).unwrap();
         assert_eq!(read, Options::improved());
         assert_eq!(read.survival_margin, SURVIVAL_MARGIN);
         assert!(!read.expect_unseen_gap);
+        assert!(!read.exact_first_move);
     }
 
     #[test]

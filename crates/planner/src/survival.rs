@@ -544,6 +544,25 @@ impl SurvivalGrid {
         lower + b * (upper - lower)
     }
 
+    /// [`SurvivalGrid::value`] for a bird known to be inside step t's band: its height is
+    /// held to the band's rows, so it is not blended with the crash beyond the lip (a bird
+    /// 0.1 px inside would otherwise be worth ~80% of the row it is beside).
+    fn value_inside(&self, t: usize, y: f64, v: f64) -> f64 {
+        let (lo, hi) = self.land[t];
+        let top = (self.ny - 1) as f64;
+        let first = ((lo - self.y_min) / self.dy).ceil().clamp(0.0, top);
+        let last = if hi.is_finite() {
+            ((hi - self.y_min) / self.dy).floor().clamp(0.0, top)
+        } else {
+            top
+        };
+        if first > last {
+            return self.value(t, y, v);
+        }
+        let y = y.clamp(self.y_min + first * self.dy, self.y_min + last * self.dy);
+        self.value(t, y, v)
+    }
+
     /// What the pass stepped.
     pub fn dynamics(&self) -> &NoisyDynamics {
         &self.dynamics
@@ -595,6 +614,131 @@ impl SurvivalGrid {
         );
         Some([idle, flap])
     }
+
+    /// [`SurvivalGrid::chances`] with the first move's noise integrated over exactly the
+    /// draws that keep the bird in its band ([`Options::exact_first_move`](crate::Options::exact_first_move)).
+    ///
+    /// The rules above decide the first move by their nodes: gravity's outermost is 1.73σ
+    /// out, so a bird whose next frame passes a lip 2.5σ of that frame's noise away is judged
+    /// certain to pass, where it fails with a chance of 0.62% (a traced `fast-narrow` loss
+    /// idled on that, 0.9989 against the flap's 0.9988, and the draw came out past the lip);
+    /// 1.7σ away it loses a node's sixth, where the truth is 4.5%. Here the band's edges
+    /// cut the normal where they lie, and the draws in between are weighed in bins of
+    /// [`EXACT_BIN`] sds.
+    pub fn exact_chances(&self, t: usize, y: f64, v: f64) -> Option<[f64; 2]> {
+        if t + 1 >= self.values.len() {
+            return None;
+        }
+        let d = self.dynamics;
+        let idle = |z: f64| (v + d.gravity + d.gravity_sd * z).min(d.max_fall);
+        let flap = |z: f64| {
+            let gamma = d.flap + d.flap_sd * z;
+            if d.flap_sets { gamma } else { v + gamma }
+        };
+        Some([
+            self.first_move(t, y, d.gravity_sd, &idle),
+            self.first_move(t, y, d.flap_sd, &flap),
+        ])
+    }
+
+    /// The chance of a first move from height `y` at step `t` whose velocity is `velocity(z)`
+    /// for a standard normal draw z scaled by `sd` (non-decreasing in z).
+    fn first_move(&self, t: usize, y: f64, sd: f64, velocity: &dyn Fn(f64) -> f64) -> f64 {
+        let (lo, hi) = self.land[t + 1];
+        let clamp = self.dynamics.ceiling_clamp;
+        let height = |z: f64| {
+            let y = y + velocity(z);
+            if clamp { y.max(0.0) } else { y }
+        };
+        let worth = |z: f64| self.value_inside(t + 1, height(z), velocity(z));
+        if sd <= 0.0 {
+            let h = height(0.0);
+            return if lo <= h && h <= hi { worth(0.0) } else { 0.0 };
+        }
+        // The height after the move does not fall as z grows, so the draws that keep the
+        // bird in its band are one interval; its ends are found by bisection, and an end
+        // the band does not bind is open.
+        let (a, b) = (-EXACT_REACH, EXACT_REACH);
+        if height(b) < lo || height(a) > hi {
+            return 0.0;
+        }
+        let from = if height(a) >= lo {
+            f64::NEG_INFINITY
+        } else {
+            bisect(a, b, &|z| height(z) >= lo)
+        };
+        let to = if height(b) <= hi {
+            f64::INFINITY
+        } else {
+            // The last z still inside: bisect for the first one past, then step back.
+            bisect(a, b, &|z| height(z) > hi)
+        };
+        if from >= to {
+            return 0.0;
+        }
+        let (inner_from, inner_to) = (from.max(a), to.min(b));
+        let bins = ((inner_to - inner_from) / EXACT_BIN).ceil().max(1.0) as usize;
+        let width = (inner_to - inner_from) / bins as f64;
+        let edge = |i: usize| match i {
+            0 => from,
+            i if i == bins => to,
+            i => inner_from + i as f64 * width,
+        };
+        (0..bins)
+            .map(|i| {
+                let (lo_z, hi_z) = (edge(i), edge(i + 1));
+                let mass = normal_mass(lo_z, hi_z);
+                if mass <= 0.0 {
+                    return 0.0;
+                }
+                // The bin's conditional mean, held inside the bin (and so inside the band)
+                // against rounding in the far tails.
+                let mean = ((density(lo_z) - density(hi_z)) / mass)
+                    .clamp(lo_z.max(-EXACT_REACH - 1.0), hi_z.min(EXACT_REACH + 1.0));
+                let z = if height(mean) < lo || height(mean) > hi {
+                    (lo_z.max(inner_from) + hi_z.min(inner_to)) / 2.0
+                } else {
+                    mean
+                };
+                mass * worth(z)
+            })
+            .sum()
+    }
+}
+
+/// How far out (sds) [`SurvivalGrid::exact_chances`] looks for the band's edges; the mass
+/// beyond is 2·10⁻⁹.
+const EXACT_REACH: f64 = 6.0;
+/// The width (sds) of [`SurvivalGrid::exact_chances`]' bins between the band's edges.
+pub const EXACT_BIN: f64 = 0.25;
+
+/// The standard normal density (0 at ±∞).
+fn density(z: f64) -> f64 {
+    if z.is_finite() {
+        (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// P(a < Z < b) for a standard normal, from the nearer tail, so a bin far out keeps its
+/// digits.
+fn normal_mass(a: f64, b: f64) -> f64 {
+    if a >= 0.0 {
+        physics::normal_cdf(-a) - physics::normal_cdf(-b)
+    } else {
+        physics::normal_cdf(b) - physics::normal_cdf(a)
+    }
+}
+
+/// The point in [a, b] where `past` turns from false (at a) to true (at b), to within
+/// 10⁻¹² sds: the first z where it holds, give or take that.
+fn bisect(mut a: f64, mut b: f64, past: &dyn Fn(f64) -> bool) -> f64 {
+    while b - a > 1e-12 {
+        let mid = 0.5 * (a + b);
+        if past(mid) { b = mid } else { a = mid }
+    }
+    0.5 * (a + b)
 }
 
 #[cfg(test)]
@@ -624,6 +768,54 @@ mod tests {
         assert!(idle < 1e-6 && flap > 0.999, "{idle} {flap}");
         assert!(grid.chances(5, 100.0, 0.0).is_none(), "past the kept steps");
         assert!(grid.chances(4, 100.0, 0.0).is_some());
+    }
+
+    #[test]
+    fn the_exact_first_move_sees_the_tail_past_a_lip_that_the_nodes_miss() {
+        // A bird at rest at 100 idles into 101 ± 0.1 (gravity 1, sd 0.1); the next frame's
+        // band ends `k` sds below that, and the sky is open after it.
+        let next_frame = |lo: f64, hi: f64| {
+            let mut land = vec![(f64::NEG_INFINITY, 300.0); 40];
+            land[1] = (lo, hi);
+            land
+        };
+        let phi = physics::normal_cdf;
+        for k in [2.5, 1.7, -0.5] {
+            let grid = SurvivalGrid::new(&next_frame(0.0, 101.0 + 0.1 * k), dynamics(0.1), 5);
+            let by_nodes = grid.chances(0, 100.0, 0.0).unwrap()[0];
+            let exact = grid.exact_chances(0, 100.0, 0.0).unwrap()[0];
+            // The nodes' verdict is off by a node's mass, give or take the grid's blend of
+            // the crash beyond the lip: 0.94, 0.83 and 0.06 here.
+            assert!((by_nodes - phi(k)).abs() > 0.03, "{k}σ: {by_nodes}");
+            assert!(
+                (exact - phi(k)).abs() < 1e-4,
+                "{k}σ: {exact} against {}",
+                phi(k)
+            );
+        }
+        // A flap that sets −9 ± 0.3 from 100 and must stay at or below 91 − 2.5σ: Φ(−2.5)
+        // of it does, and the band cut on both sides keeps what lies between.
+        let flapping = NoisyDynamics {
+            flap_sd: 0.3,
+            ..dynamics(0.1)
+        };
+        let grid = SurvivalGrid::new(&next_frame(91.75, 300.0), flapping, 5);
+        let flap = grid.exact_chances(0, 100.0, 0.0).unwrap()[1];
+        assert!((flap - phi(-2.5)).abs() < 1e-4, "{flap}");
+        let grid = SurvivalGrid::new(&next_frame(90.7, 91.3), flapping, 5);
+        let flap = grid.exact_chances(0, 100.0, 0.0).unwrap()[1];
+        assert!((flap - (phi(1.0) - phi(-1.0))).abs() < 1e-4, "{flap}");
+        // Without noise the two agree, and a move past the band is a crash either way.
+        let grid = SurvivalGrid::new(&next_frame(0.0, 101.0), dynamics(0.0), 5);
+        assert_eq!(
+            grid.exact_chances(0, 100.0, 0.0),
+            grid.chances(0, 100.0, 0.0)
+        );
+        assert_eq!(grid.exact_chances(0, 100.001, 0.0).unwrap()[0], 0.0);
+        assert!(
+            grid.exact_chances(5, 100.0, 0.0).is_none(),
+            "past the kept steps"
+        );
     }
 
     #[test]

@@ -1403,3 +1403,45 @@ fn with_the_expected_gap_and_no_margin_the_action_taken_is_the_likelier_one_up_t
         actions(&decisions_of(&exact, strict))
     );
 }
+
+#[test]
+fn the_exact_first_move_keeps_chances_in_range_and_the_likelier_action_and_changes_verdicts() {
+    let by_nodes = Options {
+        expect_unseen_gap: true,
+        survival_margin: 0.0,
+        ..Options::improved()
+    };
+    let exact = Options {
+        exact_first_move: true,
+        ..by_nodes
+    };
+    let noisy = Rules {
+        gravity_noise_std: 0.1,
+        flap_noise_std: 0.3,
+        ..Preset::Dqn.rules()
+    };
+    let judged = decisions_of(&noisy, exact);
+    for d in judged_by_the_pass(&judged) {
+        assert!(
+            d.chances.iter().all(|c| (0.0..=1.0 + 1e-6).contains(c)),
+            "{:?}",
+            d.chances
+        );
+        assert!(
+            d.chances[d.action] + planner::survival::CHANCE_TIE >= d.chances[1 - d.action],
+            "{:?}",
+            d.chances
+        );
+    }
+    // The same frames judged by the nodes: some verdict differs before the two games part
+    // (the option is in use), and the game is seeded.
+    let nodes_judged = decisions_of(&noisy, by_nodes);
+    let differs = judged
+        .iter()
+        .zip(&nodes_judged)
+        .take_while(|(a, b)| a.action == b.action)
+        .any(|(a, b)| a.chances != b.chances);
+    assert!(differs, "no verdict changed");
+    let actions = |ds: &[Decision]| ds.iter().map(|d| d.action).collect::<Vec<_>>();
+    assert_eq!(actions(&judged), actions(&decisions_of(&noisy, exact)));
+}

@@ -140,6 +140,10 @@ pub(crate) struct AgentArgs {
     /// (true/false).
     #[arg(long)]
     pub expect_unseen_gap: Option<bool>,
+    /// Override: the survival pass judges each action's first move by the noise's exact
+    /// chance to keep the bird clear of the next frame's obstacles (true/false).
+    #[arg(long)]
+    pub exact_first_move: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -207,6 +211,7 @@ impl AgentArgs {
         o.terminal_spread = self.terminal_spread.unwrap_or(o.terminal_spread);
         o.survival_grid = self.survival_grid.unwrap_or(o.survival_grid);
         o.expect_unseen_gap = self.expect_unseen_gap.unwrap_or(o.expect_unseen_gap);
+        o.exact_first_move = self.exact_first_move.unwrap_or(o.exact_first_move);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!(
@@ -391,6 +396,7 @@ impl AgentArgs {
             survival_grid: None,
             survival_margin: None,
             expect_unseen_gap: None,
+            exact_first_move: None,
             round: None,
             parallel_samples: false,
         }
