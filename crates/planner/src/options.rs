@@ -310,12 +310,13 @@ fn default_survival_margin() -> f64 {
     SURVIVAL_MARGIN
 }
 
-/// The default [`Options::survival_margin`]: how much more likely the other first action must
-/// be to survive, by the survival pass, to overrule the sampled choice. Where both chances are equal (both
-/// 1 far from any pipe) the sampled choice stands. Small: overruling on the grid's error (about
-/// a percent) costs at most that error, while a real difference let through costs all of it,
-/// and a game meets thousands of such choices (at 0.05, a traced loss on noisy gravity idled
-/// where a flap was 4.3% likelier to survive, and crashed 36 frames later).
+/// The [`Options::survival_margin`] of the planners before the default became 0, which
+/// options saved without a margin read as: how much more likely the other first action had
+/// to be to survive, by the survival pass, to overrule the sampled choice. Small: overruling
+/// on the grid's error (about a percent) costs at most that error, while a real difference
+/// let through costs all of it (at 0.05, a traced loss on noisy gravity idled where a flap
+/// was 4.3% likelier to survive, and crashed 36 frames later). At 0.01 a narrow gap's
+/// differences of 10⁻³, which decide games there, were let through.
 pub const SURVIVAL_MARGIN: f64 = 0.01;
 
 /// Best plans per first action that [`Options::noise_draws`] flies again.
@@ -367,8 +368,9 @@ impl Options {
     /// ([`Options::margin_from_first_flap`]), unseen pipes as the span of the gaps seen, an
     /// initial horizon of 60 frames, plans handed to the world's pilot after a sampled
     /// prefix of up to 1 + 4 actions, and, in worlds with fitted noise, the survival pass
-    /// ([`Options::survival_grid`]) overruling a sampled choice that is clearly less likely to
-    /// survive, and, in worlds whose fit has measured no noise, the viability pass
+    /// ([`Options::survival_grid`]) taking the action it finds likelier to survive
+    /// ([`Options::survival_margin`] 0, [`Options::expect_unseen_gap`],
+    /// [`Options::exact_first_move`]), and, in worlds whose fit has measured no noise, the viability pass
     /// ([`Viability::Auto`]) steering the pilot. The pass stays off where the fit has noise: a
     /// screen on noisy worlds lost games with it (docs/results.md), and there the survival pass
     /// judges the first action.
@@ -410,6 +412,13 @@ impl Options {
             // against 17/20, on a drawn world with noisy gravity 19/20 at cap 200 against
             // 12/20 (docs/results.md, the noise tables).
             survival_grid: true,
+            // The likelier action by the pass, ties aside, the next unseen gap taken as the
+            // gaps seen, and the first move judged by the noise's exact tails: on fast
+            // pipes with a narrow gap and both noises, 20/20 at cap 1000 where the margin of
+            // 0.01 with the span had 10/20 (docs/results.md, the noise tables).
+            survival_margin: 0.0,
+            expect_unseen_gap: true,
+            exact_first_move: true,
             // On every noiseless row played with it, no game lost; without it PB-CNN N = 32
             // lost 9 games of 20 over 10,000 pipes (docs/results.md, the 10,000-pipe table).
             viability: Viability::Auto,
@@ -482,10 +491,13 @@ mod tests {
         assert!(fields.remove("expect_unseen_gap").is_some());
         assert!(fields.remove("exact_first_move").is_some());
         let read: Options = serde_json::from_value(saved).unwrap();
-        assert_eq!(read, Options::improved());
-        assert_eq!(read.survival_margin, SURVIVAL_MARGIN);
-        assert!(!read.expect_unseen_gap);
-        assert!(!read.exact_first_move);
+        let before = Options {
+            survival_margin: SURVIVAL_MARGIN,
+            expect_unseen_gap: false,
+            exact_first_move: false,
+            ..Options::improved()
+        };
+        assert_eq!(read, before);
     }
 
     #[test]

@@ -1259,7 +1259,8 @@ fn the_survival_pass_judges_noisy_decisions_and_leaves_exact_worlds_alone() {
             d.chances
         );
         // The action taken is never clearly less likely to survive than the other.
-        assert!(d.chances[d.action] + with.survival_margin >= d.chances[1 - d.action]);
+        let margin = with.survival_margin.max(planner::survival::CHANCE_TIE);
+        assert!(d.chances[d.action] + margin >= d.chances[1 - d.action]);
         // What the next decision carries begins with what was done.
         assert!(
             d.kept.iter().all(|p| usize::from(p[0]) == d.action),
@@ -1409,6 +1410,7 @@ fn the_exact_first_move_keeps_chances_in_range_and_the_likelier_action_and_chang
     let by_nodes = Options {
         expect_unseen_gap: true,
         survival_margin: 0.0,
+        exact_first_move: false,
         ..Options::improved()
     };
     let exact = Options {

@@ -132,7 +132,8 @@ pub(crate) struct AgentArgs {
     #[arg(long)]
     pub survival_grid: Option<bool>,
     /// Override: how much more likely to survive, by the survival pass, the other first
-    /// action must be to overrule the sampled choice (a chance in [0, 1]; default 0.01).
+    /// action must be to overrule the sampled choice (a chance in [0, 1]; default 0: the
+    /// likelier action).
     #[arg(long, value_name = "P")]
     pub survival_margin: Option<f64>,
     /// Override: the survival pass takes the chance over the next unseen pipe's gap (the gaps
