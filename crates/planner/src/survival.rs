@@ -546,7 +546,7 @@ impl SurvivalGrid {
 
     /// [`SurvivalGrid::value`] for a bird known to be inside step t's band: its height is
     /// held to the band's rows, so it is not blended with the crash beyond the lip (a bird
-    /// 0.1 px inside would otherwise be worth ~80% of the row it is beside).
+    /// just inside would otherwise be worth only part of the row it is beside).
     fn value_inside(&self, t: usize, y: f64, v: f64) -> f64 {
         let (lo, hi) = self.land[t];
         let top = (self.ny - 1) as f64;
@@ -670,7 +670,7 @@ impl SurvivalGrid {
         let to = if height(b) <= hi {
             f64::INFINITY
         } else {
-            // The last z still inside: bisect for the first one past, then step back.
+            // The first z past the band's top: the draws below it land inside.
             bisect(a, b, &|z| height(z) > hi)
         };
         if from >= to {
@@ -805,7 +805,8 @@ mod tests {
         let grid = SurvivalGrid::new(&next_frame(90.7, 91.3), flapping, 5);
         let flap = grid.exact_chances(0, 100.0, 0.0).unwrap()[1];
         assert!((flap - (phi(1.0) - phi(-1.0))).abs() < 1e-4, "{flap}");
-        // Without noise the two agree, and a move past the band is a crash either way.
+        // Without noise, landing on a grid row, the two agree, and a move past the band is
+        // a crash either way.
         let grid = SurvivalGrid::new(&next_frame(0.0, 101.0), dynamics(0.0), 5);
         assert_eq!(
             grid.exact_chances(0, 100.0, 0.0),
