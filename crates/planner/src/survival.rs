@@ -77,7 +77,6 @@ const FLAP_BIN_ADD: f64 = 1.0;
 /// nodes put nothing beyond 1.73σ and would call an apex 2σ from a pipe certain to pass;
 /// here every bin edge's tail mass is exact (e.g. 0.62% beyond 2.5σ).
 fn binned_normal(width: f64) -> Vec<(f64, f32)> {
-    let density = |z: f64| (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
     let half = (FLAP_REACH / width).round() as i64;
     let edge = |i: i64| {
         if i <= -half {
@@ -92,8 +91,7 @@ fn binned_normal(width: f64) -> Vec<(f64, f32)> {
         .map(|i| {
             let (a, b) = (edge(i), edge(i + 1));
             let mass = physics::normal_cdf(b) - physics::normal_cdf(a);
-            let at = |z: f64| if z.is_finite() { density(z) } else { 0.0 };
-            ((at(a) - at(b)) / mass, mass as f32)
+            ((density(a) - density(b)) / mass, mass as f32)
         })
         .collect()
 }
@@ -579,11 +577,6 @@ impl SurvivalGrid {
         if t + 1 >= self.values.len() {
             return None;
         }
-        let d = self.dynamics;
-        let move_to = |v: f64| {
-            let y = y + v;
-            if d.ceiling_clamp { y.max(0.0) } else { y }
-        };
         // The first move is tested against its band exactly: a bird a hair past a pipe's
         // lip is dead, while the grid's interpolation would give it nearly the chance of the
         // grid point inside.
@@ -592,7 +585,7 @@ impl SurvivalGrid {
             rule.iter()
                 .map(|&(z, w)| {
                     let v = velocity(z);
-                    let y = move_to(v);
+                    let y = self.moved(y, v);
                     if lo <= y && y <= hi {
                         f64::from(w) * self.value(t + 1, y, v)
                     } else {
@@ -602,17 +595,35 @@ impl SurvivalGrid {
                 .sum()
         };
         let idle = expect(
-            &|z| (v + d.gravity + d.gravity_sd * z).min(d.max_fall),
-            nodes(d.gravity_sd),
+            &|z| self.idle_velocity(v, z),
+            nodes(self.dynamics.gravity_sd),
         );
-        let flap = expect(
-            &|z| {
-                let gamma = d.flap + d.flap_sd * z;
-                if d.flap_sets { gamma } else { v + gamma }
-            },
-            &self.flap_nodes,
-        );
+        let flap = expect(&|z| self.flap_velocity(v, z), &self.flap_nodes);
         Some([idle, flap])
+    }
+
+    /// The velocity after idling from velocity `v` with gravity's noise drawn at `z` sds.
+    fn idle_velocity(&self, v: f64, z: f64) -> f64 {
+        let d = self.dynamics;
+        (v + d.gravity + d.gravity_sd * z).min(d.max_fall)
+    }
+
+    /// The velocity after flapping from velocity `v` with the flap's noise drawn at `z` sds.
+    fn flap_velocity(&self, v: f64, z: f64) -> f64 {
+        let d = self.dynamics;
+        let gamma = d.flap + d.flap_sd * z;
+        if d.flap_sets { gamma } else { v + gamma }
+    }
+
+    /// The height a bird at `y` moves to with velocity `v` (held at the top where the
+    /// ceiling clamps).
+    fn moved(&self, y: f64, v: f64) -> f64 {
+        let y = y + v;
+        if self.dynamics.ceiling_clamp {
+            y.max(0.0)
+        } else {
+            y
+        }
     }
 
     /// [`SurvivalGrid::chances`] with the first move's noise integrated over exactly the
@@ -630,14 +641,9 @@ impl SurvivalGrid {
             return None;
         }
         let d = self.dynamics;
-        let idle = |z: f64| (v + d.gravity + d.gravity_sd * z).min(d.max_fall);
-        let flap = |z: f64| {
-            let gamma = d.flap + d.flap_sd * z;
-            if d.flap_sets { gamma } else { v + gamma }
-        };
         Some([
-            self.first_move(t, y, d.gravity_sd, &idle),
-            self.first_move(t, y, d.flap_sd, &flap),
+            self.first_move(t, y, d.gravity_sd, &|z| self.idle_velocity(v, z)),
+            self.first_move(t, y, d.flap_sd, &|z| self.flap_velocity(v, z)),
         ])
     }
 
@@ -645,11 +651,7 @@ impl SurvivalGrid {
     /// for a standard normal draw z scaled by `sd` (non-decreasing in z).
     fn first_move(&self, t: usize, y: f64, sd: f64, velocity: &dyn Fn(f64) -> f64) -> f64 {
         let (lo, hi) = self.land[t + 1];
-        let clamp = self.dynamics.ceiling_clamp;
-        let height = |z: f64| {
-            let y = y + velocity(z);
-            if clamp { y.max(0.0) } else { y }
-        };
+        let height = |z: f64| self.moved(y, velocity(z));
         let worth = |z: f64| self.value_inside(t + 1, height(z), velocity(z));
         if sd <= 0.0 {
             let h = height(0.0);
