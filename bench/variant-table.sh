@@ -6,12 +6,14 @@
 # Usage: bash bench/variant-table.sh [PRESET ...]   (default: path-flap thrust slow-wide)
 # Environment: GAMES (20), SAMPLES (1024), CAP (the caps above), PBBOT (target/release/pbbot); EPS=ms plays the
 # wall-clock budget instead (rows <preset>-eps<ms>-cap<cap>; give each game a core);
-# WORKERS=n WORKER=i plays only games k with k mod n = i, so n copies share the cores;
+# WORKERS=n WORKER=i plays only games k with k mod n = i, so n copies share the cores; copies
+# may also share a row without it: each game is claimed by the run that plays it;
 # FLAGS="..." adds planner flags to every game and TAG=name appends -name to the row
 # (e.g. FLAGS="--viability true" TAG=viability).
 # `python3 bench/long_games.py results/variants` prints the table.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source bench/claim.sh
 bin=${PBBOT:-target/release/pbbot}
 read -r -a flags <<< "${FLAGS:-}"
 tag=${TAG:+-$TAG}
@@ -32,9 +34,11 @@ for preset in "${presets[@]}"; do
   for ((k = ${WORKER:-0}; k < games; k += ${WORKERS:-1})); do
     file=$dir/game-$k.json
     [ -s "$file" ] && continue
+    claim "$dir/.game-$k.claim" || continue
     echo "== $preset game $k"
     "$bin" eval --preset "$preset" --agent pb-uniform "${budget[@]}" --games 1 \
       --first-game "$k" --seed 0 --max-score "$cap" --threads 1 "${flags[@]}" --json \
       --out "$file" >/dev/null
+    rm -f "$dir/.game-$k.claim"
   done
 done
