@@ -15,6 +15,7 @@
 # that many ms a decision instead of SAMPLES (rows NAME-epsMS-capC; one game per core at most).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source bench/claim.sh
 what=${1:-table}
 bin=${2:-target/release/pbbot}
 out=results/robust
@@ -27,18 +28,6 @@ budget=(--budget-samples "$samples") tag=n$samples
 only=${ONLY:-}
 threads=()
 [ -n "${THREADS:-}" ] && threads=(--threads "$THREADS")
-# Claims a game for this run, so runs on other cores that share a row's folder skip it: true
-# unless a live process holds the claim (a killed run's claim is taken over).
-claim() {
-  local file=$1 holder
-  if ! (set -o noclobber; echo $$ > "$file") 2>/dev/null; then
-    holder=$(cat "$file" 2>/dev/null || true)
-    if [ -n "$holder" ] && [ "$holder" != $$ ] && kill -0 "$holder" 2>/dev/null; then
-      return 1
-    fi
-    echo $$ > "$file"
-  fi
-}
 run() {
   local name=$1; shift
   if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then return; fi
