@@ -238,7 +238,8 @@ impl fmt::Display for FittedModel {
             Some(v) => writeln!(f, "max fall speed         {v:.3}")?,
             None => writeln!(
                 f,
-                "max fall speed         not yet observed (no cap assumed)"
+                "max fall speed         not yet confirmed (the fastest fall seen, {:.3}, stands in)",
+                self.fastest_fall
             )?,
         }
         let ceiling = match self.ceiling {

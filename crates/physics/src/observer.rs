@@ -27,6 +27,10 @@ pub struct Observer {
     /// Best estimate of the bird's current velocity.
     velocity: f64,
     transitions: VecDeque<Transition>,
+    /// The fastest fall among the moves `transitions` has let go (past the flap's path as
+    /// fitted then): a window that forgot a fast fall would cap the imagined fall below what
+    /// the bird was seen to do.
+    fastest_fall_forgotten: f64,
     /// Flap moves whose entering velocity was unknown (a game's first move, or the first after
     /// a boundary): evidence for "the flap sets" only, the latest [`HISTORY`]. A bot that
     /// flaps on its first frame learns its flap a flap sooner.
@@ -69,6 +73,7 @@ impl Observer {
             last_u: None,
             velocity: 0.0,
             transitions: VecDeque::with_capacity(HISTORY),
+            fastest_fall_forgotten: 0.0,
             set_only_flaps: VecDeque::new(),
             since_flap: None,
             top_moves: VecDeque::new(),
@@ -167,7 +172,13 @@ impl Observer {
         } else {
             if let Some(u_prev) = self.last_u {
                 if self.transitions.len() == HISTORY {
-                    self.transitions.pop_front();
+                    let path_len = self.model.flap.path.len().max(1);
+                    if let Some(t) = self.transitions.pop_front()
+                        && t.action == 0
+                        && t.offset >= path_len
+                    {
+                        self.fastest_fall_forgotten = self.fastest_fall_forgotten.max(t.u);
+                    }
                 }
                 self.transitions.push_back(Transition {
                     u_prev,
@@ -294,7 +305,7 @@ impl Observer {
                 .filter(|t| (t.u - top_speed).abs() < 1e-9 && t.u_prev >= t.u - 1e-9)
                 .count();
             m.max_fall = (at_cap >= 2).then_some(top_speed);
-            m.fastest_fall = top_speed.max(0.0);
+            m.fastest_fall = top_speed.max(self.fastest_fall_forgotten).max(0.0);
             cap = m.max_fall.unwrap_or(f64::INFINITY);
             // A move at the fastest speed seen may have been capped (a partial increment),
             // known cap or not: leave it out of gravity.

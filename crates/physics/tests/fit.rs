@@ -416,6 +416,36 @@ fn defaults_are_reported_until_data_arrives() {
     );
 }
 
+#[test]
+fn a_fast_fall_is_remembered_after_the_window_lets_it_go() {
+    // A cap far above anything a hovering bird reaches: one early fall of 13 px a frame is
+    // the only evidence of how fast it can fall, and its move leaves the window of the latest
+    // HISTORY moves long before the end. Capping the imagined fall at the window's fastest
+    // (about 3) would let plans count on a fall the bird was seen to exceed.
+    let rules = Rules {
+        max_fall_velocity: 30.0,
+        ..Preset::Dqn.rules()
+    };
+    let (mut frame, mut last_y) = (0usize, None::<f64>);
+    let o = observe_with(rules, 3 * physics::HISTORY, 2, |obs| {
+        let falling = last_y.is_some_and(|y| obs.bird.y - y > 2.0);
+        last_y = Some(obs.bird.y);
+        frame += 1;
+        if frame > 13 && obs.bird.y > 200.0 && falling {
+            Action::Flap
+        } else {
+            Action::Idle
+        }
+    });
+    let m = o.model();
+    assert_eq!(m.max_fall, None);
+    close("fastest fall", m.fastest_fall, 13.0, 1e-9);
+    assert!(
+        m.to_string().contains("the fastest fall seen, 13.000"),
+        "{m}"
+    );
+}
+
 /// Flaps on frames 0 and `second` (idle between) and returns the observer.
 fn flap_at_start_and(rules: Rules, second: usize) -> Observer {
     let mut frame = 0;
