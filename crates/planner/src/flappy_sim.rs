@@ -763,6 +763,7 @@ impl FlappySim {
             gravity: self.idle_mean,
             gravity_sd,
             max_fall: self.max_fall,
+            max_fall_confirmed: model.max_fall.is_some(),
             flap: self.flap_mean,
             flap_sd,
             flap_sets: self.flap_sets,

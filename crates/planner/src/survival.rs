@@ -105,6 +105,9 @@ pub struct NoisyDynamics {
     pub gravity_sd: f64,
     /// The fastest fall (px/frame).
     pub max_fall: f64,
+    /// Whether `max_fall` is a terminal speed the fit confirmed; else it is only the fastest
+    /// fall seen, which the bird may yet exceed.
+    pub max_fall_confirmed: bool,
     /// The flap's mean impulse.
     pub flap: f64,
     /// The flap's sd.
@@ -125,6 +128,7 @@ impl NoisyDynamics {
         self.flap_sets == now.flap_sets
             && self.ceiling_clamp == now.ceiling_clamp
             && self.max_fall == now.max_fall
+            && self.max_fall_confirmed == now.max_fall_confirmed
             && near(self.gravity, now.gravity, 0.01)
             && near(self.flap, now.flap, 0.01)
             && near(self.gravity_sd, now.gravity_sd, 0.1)
@@ -641,8 +645,16 @@ impl SurvivalGrid {
             return None;
         }
         let d = self.dynamics;
+        let mut idle = self.first_move(t, y, d.gravity_sd, &|z| self.idle_velocity(v, z));
+        if !d.max_fall_confirmed && v + d.gravity + EXACT_REACH * d.gravity_sd > d.max_fall {
+            // The fastest fall seen is no cap: the next frame may fall faster than any seen
+            // so far, and the worse of the two is the first move's chance. (Two traced
+            // `floaty` losses idled at a pipe's bottom lip that the capped fall just cleared.)
+            let free = |z: f64| v + d.gravity + d.gravity_sd * z;
+            idle = idle.min(self.first_move(t, y, d.gravity_sd, &free));
+        }
         Some([
-            self.first_move(t, y, d.gravity_sd, &|z| self.idle_velocity(v, z)),
+            idle,
             self.first_move(t, y, d.flap_sd, &|z| self.flap_velocity(v, z)),
         ])
     }
@@ -752,6 +764,7 @@ mod tests {
             gravity: 1.0,
             gravity_sd,
             max_fall: 10.0,
+            max_fall_confirmed: true,
             flap: -9.0,
             flap_sd: 0.0,
             flap_sets: true,
@@ -819,6 +832,42 @@ mod tests {
             grid.exact_chances(5, 100.0, 0.0).is_none(),
             "past the kept steps"
         );
+    }
+
+    #[test]
+    fn a_fall_cap_not_yet_confirmed_does_not_hold_the_first_move() {
+        // Falling at 10 px/frame, the fastest seen, 10.5 px above a lip: held at 10 the bird
+        // clears it, accelerating to 11 it does not. A confirmed cap holds; the fastest fall
+        // seen so far does not, and idling is then judged by the faster fall.
+        let mut land = vec![(f64::NEG_INFINITY, 300.0); 40];
+        land[1] = (f64::NEG_INFINITY, 110.5);
+        let chances = |confirmed: bool, sd: f64| {
+            let d = NoisyDynamics {
+                max_fall_confirmed: confirmed,
+                ..dynamics(sd)
+            };
+            SurvivalGrid::new(&land, d, 5)
+                .exact_chances(0, 100.0, 10.0)
+                .unwrap()
+        };
+        for sd in [0.0, 0.1] {
+            let [idle, flap] = chances(true, sd);
+            assert!(idle > 0.999 && flap > 0.999, "{idle} {flap}");
+            let [idle, flap] = chances(false, sd);
+            // 11 ± 0.1 past a lip 10.5 below: 5σ short of it.
+            assert!(idle < 1e-6 && flap > 0.999, "{idle} {flap}");
+        }
+        // Well below the seen fastest, the two agree.
+        let d = |confirmed| NoisyDynamics {
+            max_fall_confirmed: confirmed,
+            ..dynamics(0.1)
+        };
+        let slow = |confirmed| {
+            SurvivalGrid::new(&land, d(confirmed), 5)
+                .exact_chances(0, 100.0, 5.0)
+                .unwrap()
+        };
+        assert_eq!(slow(true), slow(false));
     }
 
     #[test]
