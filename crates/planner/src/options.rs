@@ -297,7 +297,9 @@ pub struct Options {
     /// the noise's exact chance to keep the bird inside the next frame's band
     /// ([`crate::survival::SurvivalGrid::exact_chances`]). false = by the pass's rules'
     /// nodes, whose outermost for gravity is 1.73σ out: a lip 2.5σ away is judged certain to
-    /// be passed. Options saved before it existed read as false.
+    /// be passed. While the fit has not confirmed a terminal speed, an idle first move is
+    /// judged by the worse of the fall held at the fastest seen and the free fall. Options
+    /// saved before it existed read as false.
     #[serde(default)]
     pub exact_first_move: bool,
 }
