@@ -421,7 +421,8 @@ fn a_fast_fall_is_remembered_after_the_window_lets_it_go() {
     // A cap far above anything a hovering bird reaches: one early fall of 13 px a frame is
     // the only evidence of how fast it can fall, and its move leaves the window of the latest
     // HISTORY moves long before the end. Capping the imagined fall at the window's fastest
-    // (about 3) would let plans count on a fall the bird was seen to exceed.
+    // (9 here, from the falls after restarts) would let plans count on a fall slower than
+    // one the bird was seen to make.
     let rules = Rules {
         max_fall_velocity: 30.0,
         ..Preset::Dqn.rules()
