@@ -608,8 +608,13 @@ impl SurvivalGrid {
 
     /// The velocity after idling from velocity `v` with gravity's noise drawn at `z` sds.
     fn idle_velocity(&self, v: f64, z: f64) -> f64 {
+        self.free_fall_velocity(v, z).min(self.dynamics.max_fall)
+    }
+
+    /// [`SurvivalGrid::idle_velocity`] without the fall cap.
+    fn free_fall_velocity(&self, v: f64, z: f64) -> f64 {
         let d = self.dynamics;
-        (v + d.gravity + d.gravity_sd * z).min(d.max_fall)
+        v + d.gravity + d.gravity_sd * z
     }
 
     /// The velocity after flapping from velocity `v` with the flap's noise drawn at `z` sds.
@@ -646,11 +651,11 @@ impl SurvivalGrid {
         }
         let d = self.dynamics;
         let mut idle = self.first_move(t, y, d.gravity_sd, &|z| self.idle_velocity(v, z));
-        if !d.max_fall_confirmed && v + d.gravity + EXACT_REACH * d.gravity_sd > d.max_fall {
+        if !d.max_fall_confirmed && self.free_fall_velocity(v, EXACT_REACH) > d.max_fall {
             // The fastest fall seen is no cap: the next frame may fall faster than any seen
             // so far, and the worse of the two is the first move's chance. (Two traced
             // `floaty` losses idled at a pipe's bottom lip that the capped fall just cleared.)
-            let free = |z: f64| v + d.gravity + d.gravity_sd * z;
+            let free = |z: f64| self.free_fall_velocity(v, z);
             idle = idle.min(self.first_move(t, y, d.gravity_sd, &free));
         }
         Some([
