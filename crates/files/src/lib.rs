@@ -82,29 +82,14 @@ fn size_text(bytes: u64) -> String {
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced, then
 /// renamed over the target, so a crash never leaves a half-written file. A symbolic link
-/// keeps pointing where it did: the file it names is the one replaced. What is not a file to
+/// keeps pointing where it did: the file it names is the one replaced (made, if the link
+/// dangles), and a link to a folder is an error, as a folder is. What is not a file to
 /// replace — a device, a FIFO, a stream such as `/dev/stdout` (a link into `/proc` or `/dev`)
 /// — is written in place, appending, as a shell redirect would.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let Ok(meta) = std::fs::symlink_metadata(path) else {
-        return replace(path, bytes);
-    };
-    if meta.file_type().is_symlink() {
-        let to = std::fs::read_link(path)?;
-        if to.starts_with("/proc") || to.starts_with("/dev") {
-            return append_in_place(path, bytes);
-        }
-        return match std::fs::metadata(path) {
-            Ok(m) if m.is_file() => replace(&std::fs::canonicalize(path)?, bytes),
-            Ok(m) if !m.is_dir() => append_in_place(path, bytes),
-            // A dangling link (or one to a folder, which fails as a folder does).
-            _ => replace(path, bytes),
-        };
-    }
-    if meta.is_file() || meta.is_dir() {
-        replace(path, bytes)
-    } else {
-        append_in_place(path, bytes)
+    match destination(path)? {
+        Destination::Replace(target) => replace(&target, bytes),
+        Destination::Append => append_in_place(path, bytes),
     }
 }
 
@@ -115,24 +100,63 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// created there and removed; missing folders are created, as the write would). A folder at
 /// `path` is an error.
 pub fn check_writable(path: &Path) -> std::io::Result<()> {
-    let target = match std::fs::metadata(path) {
-        Ok(m) if m.is_dir() => {
-            return Err(std::io::Error::new(
-                std::io::ErrorKind::IsADirectory,
-                "is a folder, not a file",
-            ));
+    match destination(path)? {
+        Destination::Replace(target) => {
+            let (_, _, probe) = temporary_beside(&target)?;
+            std::fs::File::create(&probe)?;
+            std::fs::remove_file(&probe)
         }
-        Ok(m) if !m.is_file() => {
-            std::fs::OpenOptions::new().append(true).open(path)?;
-            return Ok(());
-        }
-        // A link to a file is written where it points.
-        Ok(_) => std::fs::canonicalize(path)?,
-        Err(_) => path.to_path_buf(),
+        Destination::Append => std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map(drop),
+    }
+}
+
+/// Where a write to a path goes: one decision, so that [`check_writable`] checks the write
+/// that [`atomic_write`] will make.
+enum Destination {
+    /// A regular file (or none yet) at this path, replaced by a temporary and a rename.
+    Replace(std::path::PathBuf),
+    /// A stream, device or FIFO, written in place.
+    Append,
+}
+
+/// Decides how [`atomic_write`] writes `path`. A folder, or a link to one, is an error: a
+/// rename over a link would replace the link itself with the file.
+fn destination(path: &Path) -> std::io::Result<Destination> {
+    let folder =
+        || std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a folder, not a file");
+    let Ok(meta) = std::fs::symlink_metadata(path) else {
+        return Ok(Destination::Replace(path.to_path_buf()));
     };
-    let (_, _, probe) = temporary_beside(&target)?;
-    std::fs::File::create(&probe)?;
-    std::fs::remove_file(&probe)
+    if !meta.file_type().is_symlink() {
+        return if meta.is_dir() {
+            Err(folder())
+        } else if meta.is_file() {
+            Ok(Destination::Replace(path.to_path_buf()))
+        } else {
+            Ok(Destination::Append)
+        };
+    }
+    let to = std::fs::read_link(path)?;
+    if to.starts_with("/proc") || to.starts_with("/dev") {
+        return Ok(Destination::Append);
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(folder()),
+        Ok(m) if m.is_file() => Ok(Destination::Replace(std::fs::canonicalize(path)?)),
+        Ok(_) => Ok(Destination::Append),
+        Err(_) => {
+            // A dangling link: the file it names is made, as a shell redirect makes it, unless
+            // that name is itself a link (a chain or a loop), which would be replaced.
+            let named = path.parent().unwrap_or(Path::new(".")).join(&to);
+            if std::fs::symlink_metadata(&named).is_ok() {
+                return Err(std::io::Error::other("a link that leads to no file"));
+            }
+            Ok(Destination::Replace(named))
+        }
+    }
 }
 
 /// The folder that holds `path` (made if missing), the prefix of its temporaries

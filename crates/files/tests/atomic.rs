@@ -89,3 +89,70 @@ fn a_path_that_cannot_be_written_is_found_before_the_work() {
     files::check_writable(std::path::Path::new("/dev/null")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_link_to_a_folder_is_refused_and_a_dangling_link_makes_its_file() {
+    let dir = std::env::temp_dir().join(format!("pbbot-links-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    // A rename over a link to a folder would replace the link with the file.
+    let to_folder = dir.join("latest.json");
+    std::os::unix::fs::symlink("runs", &to_folder).unwrap();
+    let err = files::atomic_write(&to_folder, b"x").unwrap_err();
+    assert_eq!(err.kind(), std::io::ErrorKind::IsADirectory, "{err}");
+    assert!(files::check_writable(&to_folder).is_err());
+    assert!(to_folder.is_symlink() && dir.join("runs").is_dir());
+    // A link to a file not made yet: the write makes that file, and the link stays.
+    let dangling = dir.join("next.json");
+    std::os::unix::fs::symlink("runs/7.json", &dangling).unwrap();
+    files::check_writable(&dangling).unwrap();
+    files::atomic_write(&dangling, b"seven").unwrap();
+    assert!(dangling.is_symlink());
+    assert_eq!(std::fs::read(dir.join("runs/7.json")).unwrap(), b"seven");
+    // A link to a dangling link would have its middle link replaced: refused, both stay.
+    let chain = dir.join("chain.json");
+    std::os::unix::fs::symlink("gone.json", dir.join("middle.json")).unwrap();
+    std::os::unix::fs::symlink("middle.json", &chain).unwrap();
+    assert!(files::atomic_write(&chain, b"x").is_err());
+    assert!(files::check_writable(&chain).is_err());
+    assert!(dir.join("middle.json").is_symlink() && !dir.join("gone.json").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_check_agrees_with_the_write_on_every_kind_of_path() {
+    let dir = std::env::temp_dir().join(format!("pbbot-agree-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("folder")).unwrap();
+    std::fs::write(dir.join("file"), b"old").unwrap();
+    let link = |name: &str, to: &str| std::os::unix::fs::symlink(to, dir.join(name)).unwrap();
+    link("to-file", "file");
+    link("to-folder", "folder");
+    link("dangling", "made-by-link");
+    link("loop-a", "loop-b");
+    link("loop-b", "loop-a");
+    link("to-null", "/dev/null");
+    let paths = [
+        "missing",
+        "new/folder/run.json",
+        "file",
+        "file/inside",
+        "folder",
+        "to-file",
+        "to-folder",
+        "dangling",
+        "loop-a",
+        "to-null",
+    ];
+    for name in paths {
+        let path = dir.join(name);
+        let checked = files::check_writable(&path);
+        let written = files::atomic_write(&path, b"new");
+        assert_eq!(
+            checked.is_ok(),
+            written.is_ok(),
+            "{name}: check {checked:?}, write {written:?}"
+        );
+    }
+    assert_eq!(std::fs::read(dir.join("file")).unwrap(), b"new");
+    assert!(dir.join("to-file").is_symlink() && dir.join("to-folder").is_symlink());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
