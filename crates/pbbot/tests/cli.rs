@@ -453,13 +453,7 @@ fn bad_prior_and_dataset_files_are_one_line_errors() {
     let data = dir.join("data.json");
     std::fs::write(&data, b"{\"format\": \"pbbot-dataset\"").unwrap();
     fails_with(
-        &[
-            "train-prior",
-            "--data",
-            data.to_str().unwrap(),
-            "--out",
-            dir.join("m.safetensors").to_str().unwrap(),
-        ],
+        &train_prior(&data, &dir.join("m.safetensors"), &[]),
         "corrupt or truncated",
     );
     std::fs::remove_dir_all(&dir).ok();
@@ -483,19 +477,12 @@ fn collect_then_train_a_tiny_prior() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("wrote"), "{out}");
-    let (code, _, err) = pbbot(&[
-        "train-prior",
-        "--data",
-        data.to_str().unwrap(),
-        "--out",
-        model.to_str().unwrap(),
-        "--epochs",
-        "1",
-        "--delta",
-        "5",
-        "--heldout",
-        "0.2",
-    ]);
+    let short = ["--delta", "5", "--heldout", "0.2"];
+    let (code, _, err) = pbbot(&train_prior(
+        &data,
+        &model,
+        &[&["--epochs", "1"], &short[..]].concat(),
+    ));
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("epoch   1"), "{err}");
     let csv = std::fs::read_to_string(model.with_extension("loss.csv")).unwrap();
@@ -504,42 +491,35 @@ fn collect_then_train_a_tiny_prior() {
     // Resuming beside a loss curve it cannot read fails and leaves that file as it was.
     let bad = dir.join("bad.loss.csv");
     std::fs::write(&bad, [0xff, 0xfe]).unwrap();
+    let resume = [
+        "--epochs",
+        "2",
+        "--resume",
+        "--loss-csv",
+        bad.to_str().unwrap(),
+    ];
     fails_with(
-        &[
-            "train-prior",
-            "--data",
-            data.to_str().unwrap(),
-            "--out",
-            model.to_str().unwrap(),
-            "--epochs",
-            "2",
-            "--delta",
-            "5",
-            "--heldout",
-            "0.2",
-            "--resume",
-            "--loss-csv",
-            bad.to_str().unwrap(),
-        ],
+        &train_prior(&data, &model, &[&short[..], &resume[..]].concat()),
         "cannot resume the loss curve",
     );
     assert_eq!(std::fs::read(&bad).unwrap(), [0xff, 0xfe]);
     // No held-out set, no model: what this program writes must load.
     let none = dir.join("none.safetensors");
-    fails_with(
-        &[
-            "train-prior",
-            "--data",
-            data.to_str().unwrap(),
-            "--out",
-            none.to_str().unwrap(),
-            "--heldout",
-            "0",
-        ],
-        "--heldout",
-    );
+    fails_with(&train_prior(&data, &none, &["--heldout", "0"]), "--heldout");
     assert!(!none.exists());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The arguments of `pbbot train-prior --data DATA --out OUT`, then `extra`.
+fn train_prior<'a>(
+    data: &'a std::path::Path,
+    out: &'a std::path::Path,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let paths = [data, out].map(|p| p.to_str().expect("a UTF-8 temporary path"));
+    let mut args = vec!["train-prior", "--data", paths[0], "--out", paths[1]];
+    args.extend_from_slice(extra);
+    args
 }
 
 /// Runs `pbbot serve --stdio` on `input` lines and returns the reply lines.
