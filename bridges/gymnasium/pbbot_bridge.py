@@ -269,31 +269,50 @@ def play(bot, game, seed, max_score):
             return row
 
 
-def run(bot, games, seed=0, max_score=0, agent="pb-uniform", budget="", game="flappy-bird-gymnasium"):
+def run(bot, games, seed=0, max_score=0, agent="pb-uniform", budget="", game="flappy-bird-gymnasium", save=None):
     """Plays `games` games of `game` (game k seeded `seed + k`) with one bot, which keeps what
-    it learned between games; the summary dict."""
+    it learned between games; the summary dict. `save`, if given, is called with the summary
+    of the games so far after each game but the last (with `games_requested` set), so that a
+    long session stopped early keeps the games it finished."""
     env = GAMES[game]()
     played = []
     for k in range(games):
         played.append(play(bot, env, seed + k, max_score))
         print(f"game {k}: score {played[-1]['score']} in {played[-1]['frames']} frames", file=sys.stderr)
+        if save and k + 1 < games:
+            save(summarize(played, bot.model(), agent, budget, game, max_score, games))
     model = bot.model()
     bot.close()
+    return summarize(played, model, agent, budget, game, max_score, games)
+
+
+def summarize(played, model, agent, budget, game, max_score, games):
+    """The summary of the games `played` of a session of `games`."""
     scores = [g["score"] for g in played]
     summary = {
         "env": game,
         "agent": agent,
         "budget": budget,
         "max_score_cap": max_score or None,
-        "games": played,
+        "games": list(played),
         "mean_score": statistics.mean(scores),
         "median_score": statistics.median(scores),
         "max_score": max(scores),
         "games_at_cap": sum(1 for x in scores if max_score and x >= max_score),
     }
+    if len(played) < games:
+        summary["games_requested"] = games
     if model is not None:
         summary["model"] = model
     return summary
+
+
+def write_summary(path, summary):
+    """Writes `summary` as JSON to `path` atomically (a temporary file, then a rename)."""
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(json.dumps(summary, indent=2))
+    os.replace(tmp, path)
 
 
 def main():
@@ -307,7 +326,7 @@ def main():
     p.add_argument("--budget-ms", type=float)
     p.add_argument("--budget-samples", type=int)
     p.add_argument("--agent", default="pb-uniform")
-    p.add_argument("--out", help="write the JSON summary here too")
+    p.add_argument("--out", help="write the JSON summary here too (after each game, so a stopped session keeps its games)")
     a = p.parse_args()
     if a.games < 1:
         p.error("--games must be at least 1")
@@ -326,14 +345,11 @@ def main():
         elif a.budget_ms:
             command += ["--budget-ms", str(a.budget_ms)]
         bot = ProtocolBot(command)
-    summary = run(bot, a.games, a.seed, a.max_score, a.agent, budget, a.game)
-    text = json.dumps(summary, indent=2)
+    save = (lambda summary: write_summary(a.out, summary)) if a.out else None
+    summary = run(bot, a.games, a.seed, a.max_score, a.agent, budget, a.game, save=save)
     if a.out:
-        tmp = a.out + ".tmp"
-        with open(tmp, "w") as f:
-            f.write(text)
-        os.replace(tmp, a.out)
-    print(text)
+        write_summary(a.out, summary)
+    print(json.dumps(summary, indent=2))
 
 
 if __name__ == "__main__":

@@ -146,8 +146,15 @@ def test_plays_flappy_bird_gymnasium_in_process():
     sys.path.insert(0, str(BRIDGE))
     import pbbot_bridge
 
-    summary = pbbot_bridge.run(pbbot_bridge.InProcessBot(budget_samples=128), games=3, seed=0, max_score=10)
+    saved = []
+    summary = pbbot_bridge.run(
+        pbbot_bridge.InProcessBot(budget_samples=128), games=3, seed=0, max_score=10, save=saved.append
+    )
     assert len(summary["games"]) == 3 and all(g["frames"] > 0 for g in summary["games"])
+    # After each game but the last, the games so far: a session stopped early keeps them.
+    assert [len(s["games"]) for s in saved] == [1, 2]
+    assert all(s["games_requested"] == 3 for s in saved) and "games_requested" not in summary
+    assert saved[1]["games"] == summary["games"][:2]
     # The bot fits that game's physics online; it must pass pipes in it.
     assert summary["max_score"] >= 1, summary
 
