@@ -20,7 +20,7 @@ fn atomic_writes_leave_no_temporary_behind_and_clear_stale_ones() {
         other.exists(),
         "another target's temporaries are left alone"
     );
-    // A failed write (the target is a directory) removes its own temporary.
+    // A folder at the target is refused, and no temporary of it is left behind.
     let blocked = dir.join("blocked");
     std::fs::create_dir_all(blocked.join("inside")).unwrap();
     assert!(files::atomic_write(&blocked, b"x").is_err());
