@@ -185,6 +185,30 @@ pub fn splitmix64(x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The longest the bird waits, in frames, for each of the first `passes` pipes to reach it
+/// (the first counted from a reset), found by moving the pipes alone: where they go does not
+/// depend on the bird. `Err(k)` where the wait for the pipe after the first `k` exceeds `limit`
+/// frames, as under rules whose pipes stop coming or never reach the bird: a score cap would end
+/// such a game only after that long, or never, so [`Rules::validate`] refuses them.
+pub(crate) fn longest_wait_for_a_pipe(rules: &Rules, passes: u32, limit: u64) -> Result<u64, u32> {
+    let mut env = Env::unchecked(rules.clone(), Limits::default());
+    let (mut passed, mut waited, mut longest) = (0, 0u64, 0u64);
+    while passed < passes {
+        waited += 1;
+        if waited > limit {
+            return Err(passed);
+        }
+        let now = env.pipes_passing();
+        env.move_pipes();
+        if now > 0 {
+            passed += now;
+            longest = longest.max(waited);
+            waited = 0;
+        }
+    }
+    Ok(longest)
+}
+
 /// The Flappy Bird environment.
 #[derive(Clone, Debug)]
 pub struct Env {
@@ -210,6 +234,11 @@ impl Env {
             "invalid rules: {:?}",
             rules.validate()
         );
+        Env::unchecked(rules, limits)
+    }
+
+    /// [`Env::new`] without the check, for the check itself ([`longest_wait_for_a_pipe`]).
+    fn unchecked(rules: Rules, limits: Limits) -> Env {
         let mut env = Env {
             rules,
             limits,
@@ -293,15 +322,10 @@ impl Env {
             flapped = true;
         }
 
-        let bird_mid = r.bird_x + r.bird_width / 2.0;
-        for pipe in &self.pipes[..self.pipe_count] {
-            let pipe_mid = pipe.x + r.pipe_width / 2.0;
-            // The replicas' window is 4 px = one frame of pipe motion; scaling it with the
-            // speed keeps "exactly once per pipe" true for any pipe_speed.
-            if pipe_mid <= bird_mid && bird_mid < pipe_mid + r.pipe_speed {
-                self.info.score += 1;
-                reward = r.reward_pipe;
-            }
+        let passed = self.pipes_passing();
+        if passed > 0 {
+            self.info.score += passed;
+            reward = r.reward_pipe;
         }
 
         if let Some(j) = self.path_step {
@@ -323,10 +347,7 @@ impl Env {
             self.bird_y = 0.0;
         }
 
-        for pipe in &mut self.pipes[..self.pipe_count] {
-            pipe.x -= r.pipe_speed;
-        }
-        self.spawn_and_remove_pipes();
+        self.move_pipes();
 
         let crash = self.crash();
         self.info.crash = crash;
@@ -410,6 +431,30 @@ impl Env {
     /// True once the game has terminated or been truncated.
     pub fn is_over(&self) -> bool {
         self.done
+    }
+
+    /// How many pipes the bird passes on this frame, before the pipes move.
+    fn pipes_passing(&self) -> u32 {
+        let r = &self.rules;
+        let bird_mid = r.bird_x + r.bird_width / 2.0;
+        let mut passed = 0;
+        for pipe in &self.pipes[..self.pipe_count] {
+            let pipe_mid = pipe.x + r.pipe_width / 2.0;
+            // The replicas' window is 4 px = one frame of pipe motion; scaling it with the
+            // speed keeps "exactly once per pipe" true for any pipe_speed.
+            if pipe_mid <= bird_mid && bird_mid < pipe_mid + r.pipe_speed {
+                passed += 1;
+            }
+        }
+        passed
+    }
+
+    /// One frame of pipe motion: move, spawn, remove.
+    fn move_pipes(&mut self) {
+        for pipe in &mut self.pipes[..self.pipe_count] {
+            pipe.x -= self.rules.pipe_speed;
+        }
+        self.spawn_and_remove_pipes();
     }
 
     fn push_pipe(&mut self, pipe: Pipe) {

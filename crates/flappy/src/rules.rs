@@ -25,6 +25,10 @@ pub const MAX_PIPES: usize = 8;
 pub const MAX_FLAP_PATH: usize = 64;
 /// Largest magnitude of any number in [`Rules`] (px, px per frame, rewards).
 pub const MAX_EXTENT: f64 = 10_000.0;
+/// Longest the bird may wait for the next pipe, in frames (5.5 minutes at 30 fps; the slowest
+/// preset waits 200): rules whose pipes stop coming, or come slower, are refused, since a game
+/// capped by score would end only after hours, or never.
+pub const MAX_FRAMES_PER_PIPE: u64 = 10_000;
 
 /// How pipes enter the screen after the initial ones.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

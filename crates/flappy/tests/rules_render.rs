@@ -119,6 +119,46 @@ fn bad_configs_name_the_field() {
 }
 
 #[test]
+fn rules_whose_pipes_stop_coming_are_refused_and_slow_ones_are_not() {
+    // Each passes every other check; a game of them capped by score would never end.
+    let stop = [
+        // New pipes appear left of the bird.
+        ("spawn_x = 0", "after 2 pipes"),
+        // The initial pipes start left of the bird, past the spawn window.
+        ("first_pipe_x = -200", "after 0 pipes"),
+        // A pipe a quarter of a million frames away.
+        ("pipe_speed = 0.001", "after 0 pipes"),
+    ];
+    for (text, want) in stop {
+        let err = error_of(text);
+        assert!(err.contains(want), "{text:?} gave {err:?}, wanted {want:?}");
+        assert!(err.contains("more than 10000 frames"), "{err}");
+        assert!(!err.contains('\n'), "error must be one line: {err:?}");
+    }
+    // Slow pipes, long spacing and one pipe on screen are games, just long ones.
+    for text in [
+        "pipe_speed = 0.05",
+        "pipe_spacing = 171",
+        "pipe_spawn = \"recycle\"\npipe_spacing = 400\nspawn_x = 746",
+    ] {
+        overlay(text).unwrap_or_else(|e| panic!("{text:?}: {e}"));
+    }
+}
+
+#[test]
+fn a_spawn_window_the_first_pipe_never_reaches_is_refused_with_the_bound() {
+    // The spawn rule fires when the first pipe reaches 288 − 2·spacing; past −52 it is gone.
+    for text in ["pipe_spacing = 172", "pipe_spacing = 9999"] {
+        let err = error_of(text);
+        assert!(
+            err.starts_with("invalid value for `pipe_spacing`")
+                && err.contains("pipe_spacing < 172"),
+            "{text:?} gave {err:?}"
+        );
+    }
+}
+
+#[test]
 fn numbers_far_from_one_are_shown_short_and_others_as_written() {
     let shown = flappy::shown_number;
     assert_eq!(shown(1.5), "1.5");

@@ -3,8 +3,10 @@
 //! error instead of a game that cannot be played.
 
 use super::{
-    FlapMode, MAX_EXTENT, MAX_FLAP_PATH, MAX_PIPES, PipeSpawn, Rules, RulesError, invalid,
+    FlapMode, MAX_EXTENT, MAX_FLAP_PATH, MAX_FRAMES_PER_PIPE, MAX_PIPES, PipeSpawn, Rules,
+    RulesError, invalid,
 };
+use crate::game::longest_wait_for_a_pipe;
 
 impl Rules {
     /// Checks every field; the error names the first bad one.
@@ -195,10 +197,34 @@ impl Rules {
                 ),
             ));
         }
+        // A spawn needs the first pipe inside (screen_width − 2·pipe_spacing, … + pipe_speed]
+        // before it is removed at x < −pipe_width; beyond this no pipe comes after the first ones.
+        let widest = (self.screen_width + self.pipe_width + self.pipe_speed) / 2.0;
+        if self.pipe_spawn == PipeSpawn::Spawn && self.pipe_spacing >= widest {
+            return Err(invalid(
+                "pipe_spacing",
+                format!(
+                    "with pipe_spawn = \"spawn\" a new pipe comes when the first reaches screen_width - 2 * pipe_spacing, which must lie right of -pipe_width, where it is removed: here pipe_spacing < {} (pipe_spawn = \"recycle\" has no such limit), got {}",
+                    shown_number(widest),
+                    shown_number(self.pipe_spacing)
+                ),
+            ));
+        }
         if self.pipe_spawn == PipeSpawn::Recycle && self.spawn_x < self.screen_width {
             return Err(invalid(
                 "spawn_x",
                 "recycled pipes must reappear off screen (>= screen_width)",
+            ));
+        }
+        // Last, as it runs the pipes, which needs every check above. Enough passes for the
+        // initial pipes to go and the spawning to settle into its cycle.
+        let passes = self.initial_pipes + 2 * MAX_PIPES as u32;
+        if let Err(passed) = longest_wait_for_a_pipe(self, passes, MAX_FRAMES_PER_PIPE) {
+            return Err(invalid(
+                "pipe_speed, pipe_spacing, first_pipe_x, spawn_x",
+                format!(
+                    "after {passed} pipes the bird would wait more than {MAX_FRAMES_PER_PIPE} frames for the next one: pipes must keep coming and reach the bird"
+                ),
             ));
         }
         Ok(())
@@ -214,5 +240,32 @@ pub fn shown_number(x: f64) -> String {
         format!("{x:e}")
     } else {
         format!("{x}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Preset;
+
+    #[test]
+    fn the_wait_for_a_pipe_is_its_distance_over_the_speed() {
+        // dqn: the first pipe's middle (288 + 26) meets the bird's (57 + 17) after 240 px at
+        // 4 px a frame, on frame 61; later ones every 144 / 4 = 36. slow-wide: on frame 121 at
+        // 2 px a frame, then every 400 / 2 = 200.
+        let cases = [(Preset::Dqn, 61, Err(0)), (Preset::SlowWide, 200, Err(1))];
+        for (preset, longest, one_short) in cases {
+            let rules = preset.rules();
+            assert_eq!(
+                longest_wait_for_a_pipe(&rules, 20, 1000),
+                Ok(longest),
+                "{preset}"
+            );
+            assert_eq!(
+                longest_wait_for_a_pipe(&rules, 20, longest - 1),
+                one_short,
+                "{preset}"
+            );
+        }
     }
 }
