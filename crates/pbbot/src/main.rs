@@ -24,6 +24,7 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    report_failed_prints_as_errors();
     let cli = match args::Cli::try_parse() {
         Ok(cli) => cli,
         // Help (asked for, or for a bare `pbbot`) and version as clap writes them; a bad flag
@@ -43,6 +44,26 @@ fn main() {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
+}
+
+/// A table or line that cannot be printed (stdout redirected to a full disk) makes `println!`
+/// panic; say so in one line and exit non-zero, as any other failed write is reported, instead
+/// of a panic's backtrace note. Every other panic keeps the default report.
+fn report_failed_prints_as_errors() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        match info
+            .payload_as_str()
+            .and_then(|m| m.strip_prefix("failed printing to "))
+        {
+            Some(what) => {
+                use std::io::Write;
+                let _ = writeln!(std::io::stderr(), "error: cannot write to {what}");
+                std::process::exit(1);
+            }
+            None => default(info),
+        }
+    }));
 }
 
 /// clap's usage error on one line: its message and any tip or list of possible values, without

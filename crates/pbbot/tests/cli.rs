@@ -388,6 +388,94 @@ fn eval_out_is_written_and_fit_prints_the_model() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Runs the binary on `args` in a shell that forbids it to write any byte to a regular file
+/// (`ulimit -f 0`, with SIGXFSZ ignored so the write fails with EFBIG as a full disk's would
+/// fail, rather than killing the process); its stdout goes to `stdout`, its stderr is returned.
+fn pbbot_unable_to_write(args: &[&str], stdout: std::process::Stdio) -> (i32, String) {
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(r#"trap "" XFSZ; ulimit -f 0 && exec "$0" "$@""#)
+        .arg(env!("CARGO_BIN_EXE_pbbot"))
+        .args(args)
+        .stdout(stdout)
+        .output()
+        .expect("runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_write_that_fails_midway_keeps_the_saved_file_and_leaves_no_temporary() {
+    let dir = std::env::temp_dir().join(format!("pbbot-full-{}", std::process::id()));
+    let summary = dir.join("summary.json");
+    let dataset = dir.join("data.json");
+    let saved = |args: &[&str]| {
+        let (code, _, err) = pbbot(args);
+        assert_eq!(code, 0, "{err}");
+    };
+    let idle_eval = |games: &'static str| {
+        let out = summary.to_str().unwrap();
+        ["eval", "--agent", "idle", "--games", games, "--out", out]
+    };
+    saved(&idle_eval("2"));
+    let collect = |frames: &'static str| {
+        [
+            "collect",
+            "--agent",
+            "random:0.12",
+            "--frames",
+            frames,
+            "--max-frames",
+            "50",
+            "--out",
+            dataset.to_str().unwrap(),
+        ]
+    };
+    saved(&collect("60"));
+    let before = [&summary, &dataset].map(|f| std::fs::read(f).unwrap());
+    // The same writes again, each of a different file's worth, into a disk that takes nothing;
+    // then a table printed into a file on it.
+    let table = dir.join("table.txt");
+    let piped = std::process::Stdio::piped;
+    let into_table = || std::fs::File::create(&table).unwrap().into();
+    for (args, stdout, want) in [
+        (
+            &idle_eval("3")[..],
+            piped(),
+            format!("cannot write {}", summary.display()),
+        ),
+        (
+            &collect("90")[..],
+            piped(),
+            format!("cannot write {}", dataset.display()),
+        ),
+        (
+            &["eval", "--agent", "idle", "--games", "2"][..],
+            into_table(),
+            "error: cannot write to stdout: ".into(),
+        ),
+    ] {
+        let (code, err) = pbbot_unable_to_write(args, stdout);
+        assert_ne!(code, 0, "{args:?} must fail: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(err.contains(&want), "{args:?}: {err:?} lacks {want:?}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err:?}");
+    }
+    std::fs::remove_file(&table).unwrap();
+    let after = [&summary, &dataset].map(|f| std::fs::read(f).unwrap());
+    assert_eq!(after, before, "what was saved is kept byte for byte");
+    let mut left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["data.json", "summary.json"], "no temporary is left");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 fn shipped_prior() -> String {
     format!(
         "{}/../../models/prior-default.safetensors",
