@@ -388,15 +388,22 @@ fn eval_out_is_written_and_fit_prints_the_model() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Runs the binary on `args` in a shell that forbids it to write any byte to a regular file
-/// (`ulimit -f 0`, with SIGXFSZ ignored so the write fails with EFBIG as a full disk's would
-/// fail, rather than killing the process); its stdout goes to `stdout`, its stderr is returned.
-fn pbbot_unable_to_write(args: &[&str], stdout: std::process::Stdio) -> (i32, String) {
-    let out = Command::new("sh")
+/// The binary, run on `args` in a shell that forbids it to write any byte to a regular file
+/// (`ulimit -f 0`, with SIGXFSZ ignored so that a write fails with EFBIG, as a full disk's
+/// would fail, rather than killing the process).
+fn pbbot_on_a_full_disk(args: &[&str]) -> Command {
+    let mut shell = Command::new("sh");
+    shell
         .arg("-c")
         .arg(r#"trap "" XFSZ; ulimit -f 0 && exec "$0" "$@""#)
         .arg(env!("CARGO_BIN_EXE_pbbot"))
-        .args(args)
+        .args(args);
+    shell
+}
+
+/// Runs [`pbbot_on_a_full_disk`] with its stdout going to `stdout`; its exit code and stderr.
+fn pbbot_unable_to_write(args: &[&str], stdout: std::process::Stdio) -> (i32, String) {
+    let out = pbbot_on_a_full_disk(args)
         .stdout(stdout)
         .output()
         .expect("runs");
@@ -982,6 +989,55 @@ fn a_silent_tcp_client_does_not_block_the_others() {
     assert!(reply.contains("\"hello\""), "{reply}");
     server.kill().unwrap();
     let _ = server.wait();
+}
+
+#[test]
+fn a_server_whose_log_cannot_be_written_goes_on_serving() {
+    use std::io::{BufRead, BufReader, Write};
+    // The log is a file on a full disk, so the server's address cannot be read from it: take
+    // a free port first.
+    let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = free.local_addr().unwrap().to_string();
+    drop(free);
+    let log = std::env::temp_dir().join(format!("pbbot-full-log-{}", std::process::id()));
+    let mut server = pbbot_on_a_full_disk(&["serve", "--tcp", &addr, "--budget-samples", "16"])
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let connect = || {
+        for _ in 0..200 {
+            if let Ok(s) = std::net::TcpStream::connect(&addr) {
+                return s;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        panic!("the server never listened on {addr}");
+    };
+    // Each session's end is logged, and each log line fails; the next client is still served.
+    for client in 0..3 {
+        let stream = connect();
+        stream
+            .set_read_timeout(Some(std::time::Duration::from_secs(10)))
+            .unwrap();
+        let mut to = stream.try_clone().unwrap();
+        to.write_all(b"{\"type\":\"hello\",\"version\":2}\n")
+            .unwrap();
+        let mut reply = String::new();
+        BufReader::new(stream).read_line(&mut reply).unwrap();
+        assert!(reply.contains("\"hello\""), "client {client}: {reply:?}");
+        drop((to, reply));
+        // Time for the server to see the session end and fail to log it.
+        std::thread::sleep(std::time::Duration::from_millis(300));
+    }
+    assert!(server.try_wait().unwrap().is_none(), "the server is up");
+    server.kill().unwrap();
+    let _ = server.wait();
+    assert_eq!(
+        std::fs::metadata(&log).unwrap().len(),
+        0,
+        "nothing was logged"
+    );
+    std::fs::remove_file(&log).ok();
 }
 
 #[test]

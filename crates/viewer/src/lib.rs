@@ -88,7 +88,9 @@ impl Server {
 
     fn log(&self, line: &str) {
         if self.config.log {
-            eprintln!("watch: {line}");
+            // Not `eprintln!`, which panics when stderr cannot be written (a full disk): the
+            // server goes on serving its clients.
+            let _ = writeln!(std::io::stderr(), "watch: {line}");
         }
     }
 

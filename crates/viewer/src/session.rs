@@ -411,7 +411,9 @@ impl Session {
             actions: self.actions.clone(),
         };
         if let Err(e) = humans::append(&self.humans_file, &game) {
-            eprintln!(
+            // A log that cannot be written must not panic the viewer's thread.
+            let _ = writeln!(
+                std::io::stderr(),
                 "watch: cannot record the human game in {}: {e}",
                 self.humans_file.display()
             );

@@ -8,6 +8,14 @@ use std::io::Write;
 use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// Writes a line to the server's log (stderr). Unlike `eprintln!`, a log that cannot be
+/// written (stderr on a full disk) does not panic: the server goes on serving its clients.
+macro_rules! log {
+    ($($line:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($line)*);
+    }};
+}
+
 pub(crate) fn run(a: ServeArgs) -> Result<()> {
     if a.agent.agent == "pb-cnn" {
         // The protocol carries positions, not the frames φ(s) the CNN reads; playing on
@@ -24,21 +32,21 @@ pub(crate) fn run(a: ServeArgs) -> Result<()> {
         .context("serve needs a planner agent: --agent pb-uniform")?;
     if a.stdio {
         let games = session(&*make, std::io::stdin().lock(), std::io::stdout().lock())?;
-        eprintln!("session ended after {games} games");
+        log!("session ended after {games} games");
         return Ok(());
     }
     let Some(addr) = &a.tcp else {
         bail!("choose --stdio or --tcp ADDR");
     };
     let listener = TcpListener::bind(addr).with_context(|| format!("cannot listen on {addr}"))?;
-    eprintln!("listening on {}", listener.local_addr()?);
+    log!("listening on {}", listener.local_addr()?);
     let open = AtomicUsize::new(0);
     std::thread::scope(|scope| {
         for stream in listener.incoming() {
             let mut stream = match stream {
                 Ok(s) => s,
                 Err(e) => {
-                    eprintln!("connection failed: {e}");
+                    log!("connection failed: {e}");
                     // Out of file descriptors or similar: do not spin.
                     std::thread::sleep(std::time::Duration::from_millis(50));
                     continue;
@@ -50,7 +58,7 @@ pub(crate) fn run(a: ServeArgs) -> Result<()> {
                 .unwrap_or_default();
             if open.fetch_add(1, Ordering::SeqCst) >= MAX_SESSIONS {
                 open.fetch_sub(1, Ordering::SeqCst);
-                eprintln!("{peer}: refused, {MAX_SESSIONS} sessions open");
+                log!("{peer}: refused, {MAX_SESSIONS} sessions open");
                 let busy = protocol::error(format!(
                     "server busy: {MAX_SESSIONS} sessions are open, try again later"
                 ));
@@ -71,18 +79,18 @@ pub(crate) fn run(a: ServeArgs) -> Result<()> {
 /// One TCP session; whatever happens to it ends only it.
 fn serve_connection(make: &(dyn Fn() -> PbAgent + Sync), stream: TcpStream, peer: &str) {
     if let Err(e) = stream.set_read_timeout(Some(SESSION_IDLE)) {
-        eprintln!("{peer}: cannot serve: {e}");
+        log!("{peer}: cannot serve: {e}");
         return;
     }
     let reader = match stream.try_clone() {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("{peer}: cannot serve: {e}");
+            log!("{peer}: cannot serve: {e}");
             return;
         }
     };
     match session(make, reader, stream) {
-        Ok(games) => eprintln!("{peer}: session ended after {games} games"),
-        Err(e) => eprintln!("{peer}: session ended: {e}"),
+        Ok(games) => log!("{peer}: session ended after {games} games"),
+        Err(e) => log!("{peer}: session ended: {e}"),
     }
 }
