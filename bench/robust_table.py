@@ -2,8 +2,11 @@
 one-file-per-game directories `PER_GAME=1 bash bench/robust-table.sh` writes (a directory row
 is printed once all its games are in, and only if no combined file of that name exists). Rows
 played under a wall-clock budget (`EPS=ms`, `NAME-epsMS-capC`) show their budget as `ε=MS`.
+With a BASELINE directory of the same per-game rows (a replay of them on an older build), a last
+column counts the games that replay the baseline's to every digit: the same game record (score,
+frames, crash) and the same mean survivor rate. Wall-clock rows do not replay, so theirs is `-`.
 
-Usage: python3 bench/robust_table.py [DIR] [table|ablation] [GAMES]
+Usage: python3 bench/robust_table.py [DIR] [table|ablation] [GAMES] [BASELINE]
 """
 import glob
 import json
@@ -56,10 +59,29 @@ def row(s, cap):
     )
 
 
+def same_games(row_dir, baseline):
+    """`k/n`: of the n games in `row_dir` that `baseline` has a file of, how many are the same
+    game (record and mean survivor rate equal, which a different decision anywhere would
+    change); `-` where the baseline has none of them."""
+    same = total = 0
+    for path in game_files(row_dir):
+        twin = os.path.join(baseline, os.path.basename(os.path.normpath(row_dir)),
+                            os.path.basename(path))
+        if not os.path.exists(twin):
+            continue
+        with open(path) as f, open(twin) as g:
+            new, old = json.load(f), json.load(g)
+        total += 1
+        same += (new["games"] == old["games"]
+                 and new.get("mean_survivor_rate") == old.get("mean_survivor_rate"))
+    return f"{same}/{total}" if total else "-"
+
+
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else "results/robust"
     what = sys.argv[2] if len(sys.argv) > 2 else "table"
     games = int(sys.argv[3]) if len(sys.argv) > 3 else 20
+    baseline = sys.argv[4] if len(sys.argv) > 4 else None
 
     rows = []
     for f in sorted(glob.glob(os.path.join(out, "*-cap*.json"))):
@@ -68,6 +90,7 @@ def main():
             continue
         rows.append((m.group(1), budget(m.group(2)), int(m.group(3)), json.load(open(f))))
     have = {(name, n, cap) for name, n, cap, _ in rows}
+    dirs = {}
     for d in sorted(glob.glob(os.path.join(out, "*-cap*/"))):
         m = re.match(ROW + "$", os.path.basename(d.rstrip("/")))
         files = game_files(d)
@@ -76,6 +99,7 @@ def main():
         key = (m.group(1), budget(m.group(2)), int(m.group(3)))
         if key not in have:
             rows.append((*key, merged(files)))
+            dirs[key] = d
 
     if what == "ablation":
         print("| row | budget | cap | mean ± 95% CI | median | games at the cap | crashes | ms/decision |")
@@ -83,13 +107,19 @@ def main():
         for name, n, cap, s in rows:
             print(f"| {name[4:]} | {n} | {cap} | {row(s, cap)} |")
     else:
+        extra = f" games as in {os.path.normpath(baseline)} |" if baseline else ""
         print(
             "| physics | changed fields | budget | cap | mean ± 95% CI | median | games at the cap "
-            "| crashes | ms/decision |"
+            "| crashes | ms/decision |" + extra
         )
-        print("|---|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|" + ("---|" if baseline else ""))
         for name, n, cap, s in sorted(rows, key=row_order):
-            print(f"| {name} | {fields_of(name, out)} | {n} | {cap} | {row(s, cap)} |")
+            line = f"| {name} | {fields_of(name, out)} | {n} | {cap} | {row(s, cap)} |"
+            if baseline:
+                d = dirs.get((name, n, cap))
+                replays = d and not n.startswith("ε")
+                line += f" {same_games(d, baseline) if replays else '-'} |"
+            print(line)
 
 
 if __name__ == "__main__":
