@@ -9,7 +9,8 @@
 # WORKER=i split the files across processes (one core each); FLAGS="..." adds planner flags to
 # every game and TAG=name writes that screen's results to results/robust/screen-SEED/TAG/
 # instead, beside the default's (the physics files stay in screen-SEED/).
-# `python3 bench/robust_table.py results/robust/screen-SEED table GAMES` prints the table.
+# `python3 bench/robust_table.py results/robust/screen-SEED table GAMES` prints the table, with
+# each world's room.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${1:-target/release/pbbot}
@@ -21,6 +22,12 @@ read -r -a flags <<< "${FLAGS:-}"
 results=$out${TAG:+/$TAG}
 mkdir -p "$out" "$results"
 python3 bench/random_physics.py --seed "$seed" --count "${COUNT:-12}" --out "$out" >/dev/null
+# The room each world leaves a perfect player (`pbbot room`): `none` marks a world no one can
+# pass, whose losses say nothing about the bot.
+for physics in "$out"/random-*.toml; do
+  room=${physics%.toml}.room.json
+  [ -s "$room" ] || "$bin" room --physics "$physics" --json > "$room"
+done
 i=0
 for physics in "$out"/random-*.toml; do
   if ((i % ${WORKERS:-1} == ${WORKER:-0})); then

@@ -6,6 +6,10 @@ With a BASELINE directory of the same per-game rows (a replay of them on an olde
 column counts the games that replay the baseline's to every digit: the same game record (score,
 frames, crash) and the same mean survivor rate. Wall-clock rows do not replay, so theirs is `-`.
 
+Where the physics files have the `NAME.room.json` of `pbbot room --json` beside them (the screens
+write them), a column gives each world's room: the widest margin a perfect player keeps from
+the pipes, noise aside, or `none` where no one can pass.
+
 Usage: python3 bench/robust_table.py [DIR] [table|ablation] [GAMES] [BASELINE]
 """
 import glob
@@ -31,7 +35,8 @@ def row_order(r):
     return (name, budget_text.startswith("ε"), float(budget_text.lstrip("ε=")), cap)
 
 
-def fields_of(physics, out):
+def physics_file(physics, out):
+    """The physics file a row was played on, or None for the preset's own rules."""
     # A row directory such as results/robust/planner-<commit>/ holds results only: its
     # physics files are those of results/robust, and a tagged screen's
     # (results/robust/screen-SEED/TAG/) those of its screen.
@@ -40,7 +45,23 @@ def fields_of(physics, out):
         os.path.join(os.path.dirname(os.path.normpath(out)), physics + ".toml"),
         os.path.join("results", "robust", physics + ".toml"),
     ]
-    toml = next((c for c in candidates if os.path.exists(c)), None)
+    return next((c for c in candidates if os.path.exists(c)), None)
+
+
+def room_of(physics, out):
+    """`pbbot room`'s margin for a row's physics (`none`: no one can pass), or None if not
+    measured."""
+    toml = physics_file(physics, out)
+    path = toml and toml[: -len(".toml")] + ".room.json"
+    if not path or not os.path.exists(path):
+        return None
+    with open(path) as f:
+        margin = json.load(f)["margin"]
+    return "none" if margin is None else f"{margin:.1f} px"
+
+
+def fields_of(physics, out):
+    toml = physics_file(physics, out)
     if toml is None:
         return "none (dqn)"
     return ", ".join(
@@ -107,14 +128,20 @@ def main():
         for name, n, cap, s in rows:
             print(f"| {name[4:]} | {n} | {cap} | {row(s, cap)} |")
     else:
-        extra = f" games as in {os.path.normpath(baseline)} |" if baseline else ""
+        rooms = {name: room_of(name, out) for name, _, _, _ in rows}
+        with_room = any(r is not None for r in rooms.values())
+        extra = (" room |" if with_room else "") + (
+            f" games as in {os.path.normpath(baseline)} |" if baseline else ""
+        )
         print(
             "| physics | changed fields | budget | cap | mean ± 95% CI | median | games at the cap "
             "| crashes | ms/decision |" + extra
         )
-        print("|---|---|---|---|---|---|---|---|---|" + ("---|" if baseline else ""))
+        print("|---|---|---|---|---|---|---|---|---|" + "---|" * extra.count("|"))
         for name, n, cap, s in sorted(rows, key=row_order):
             line = f"| {name} | {fields_of(name, out)} | {n} | {cap} | {row(s, cap)} |"
+            if with_room:
+                line += f" {rooms[name] or '-'} |"
             if baseline:
                 d = dirs.get((name, n, cap))
                 replays = d and not n.startswith("ε")

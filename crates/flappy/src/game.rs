@@ -209,6 +209,38 @@ pub(crate) fn longest_wait_for_a_pipe(rules: &Rules, passes: u32, limit: u64) ->
     Ok(longest)
 }
 
+/// The smallest distance, px, between the left edges of two consecutive pipes among the first
+/// `passes` pipes to reach the bird, found by moving the pipes alone: the world's spacing as
+/// its spawn rule makes it, even where only one pipe is ever on screen. Each pipe's x is read on
+/// the frame it passes the bird, so the distance is exact. None if fewer than two pipes pass
+/// within [`MAX_FRAMES_SCANNED`] frames.
+pub(crate) fn tightest_pipe_spacing(rules: &Rules, passes: u32) -> Option<f64> {
+    let mut env = Env::unchecked(rules.clone(), Limits::default());
+    let bird_mid = rules.bird_x + rules.bird_width / 2.0;
+    let (mut passed, mut last, mut tightest) = (0, None::<(u32, f64)>, None::<f64>);
+    for frame in 0..MAX_FRAMES_SCANNED {
+        for pipe in &env.pipes[..env.pipe_count] {
+            let mid = pipe.x + rules.pipe_width / 2.0;
+            if mid <= bird_mid && bird_mid < mid + rules.pipe_speed {
+                if let Some((f, x)) = last {
+                    let d = pipe.x - x + rules.pipe_speed * f64::from(frame - f);
+                    tightest = Some(tightest.map_or(d, |t: f64| t.min(d)));
+                }
+                last = Some((frame, pipe.x));
+                passed += 1;
+            }
+        }
+        if passed >= passes {
+            break;
+        }
+        env.move_pipes();
+    }
+    tightest
+}
+
+/// How long [`tightest_pipe_spacing`] watches the pipes at most.
+const MAX_FRAMES_SCANNED: u32 = 100_000;
+
 /// The Flappy Bird environment.
 #[derive(Clone, Debug)]
 pub struct Env {
@@ -307,45 +339,22 @@ impl Env {
         self.info.frames += 1;
 
         // The order of the DQN replica's frame_step: flap, score, gravity, move bird, move
-        // pipes, spawn, remove, then the crash test on the moved positions.
-        let mut flapped = false;
-        if action == Action::Flap && self.bird_y > r.flap_min_y {
-            match r.flap_mode {
-                FlapMode::Set => {
-                    self.bird_velocity = r.flap_velocity + noise(&mut self.rng, r.flap_noise_std);
-                }
-                FlapMode::Add => {
-                    self.bird_velocity += r.flap_velocity + noise(&mut self.rng, r.flap_noise_std);
-                }
-                FlapMode::Path => self.path_step = Some(0),
-            }
-            flapped = true;
-        }
-
+        // pipes, spawn, remove, then the crash test on the moved positions. The score reads
+        // only the pipes, so it is counted before the bird's part of the frame.
         let passed = self.pipes_passing();
         if passed > 0 {
             self.info.score += passed;
             reward = r.reward_pipe;
         }
 
-        if let Some(j) = self.path_step {
-            // A path flap moves the bird by its next step; after the last one it falls from
-            // rest.
-            self.bird_velocity = r.flap_path[j] + noise(&mut self.rng, r.flap_noise_std);
-            self.path_step = (j + 1 < r.flap_path.len()).then_some(j + 1);
-        } else if !flapped {
-            let g = r.gravity + noise(&mut self.rng, r.gravity_noise_std);
-            self.bird_velocity = (self.bird_velocity + g).min(r.max_fall_velocity);
-        }
-        self.bird_y += self
-            .bird_velocity
-            .min(r.ground_y - self.bird_y - r.bird_height);
-        if r.flap_mode == FlapMode::Path && self.path_step.is_none() && self.bird_velocity < 0.0 {
-            self.bird_velocity = 0.0;
-        }
-        if r.ceiling == Ceiling::Clamp && self.bird_y < 0.0 {
-            self.bird_y = 0.0;
-        }
+        let mut bird = Bird {
+            y: self.bird_y,
+            velocity: self.bird_velocity,
+            path_step: self.path_step,
+        };
+        let rng = &mut self.rng;
+        bird.advance(r, action == Action::Flap, |std| noise(rng, std));
+        (self.bird_y, self.bird_velocity, self.path_step) = (bird.y, bird.velocity, bird.path_step);
 
         self.move_pipes();
 
@@ -512,30 +521,100 @@ impl Env {
 
     fn crash(&self) -> Option<Crash> {
         let r = &self.rules;
-        let (bx, by) = (r.bird_x, self.bird_y);
-        if by + r.bird_height >= r.ground_y - 1.0 {
-            return Some(Crash::Ground);
-        }
-        if r.ceiling == Ceiling::Kills && by < 0.0 {
-            return Some(Crash::Ceiling);
+        if let Some(crash) = edge_crash(r, self.bird_y) {
+            return Some(crash);
         }
         for pipe in &self.pipes[..self.pipe_count] {
-            let overlaps_x = bx < pipe.x + r.pipe_width && bx + r.bird_width > pipe.x;
-            if !overlaps_x {
+            let Some((above, below)) = pipe_clearance(r, pipe, self.bird_y) else {
                 continue;
-            }
-            let lower_top = pipe.gap_top + r.pipe_gap;
-            let hits_upper = by < pipe.gap_top && by + r.bird_height > pipe.gap_top - r.pipe_height;
-            let hits_lower = by + r.bird_height > lower_top && by < lower_top + r.pipe_height;
-            if hits_upper {
+            };
+            if above < 0.0 {
                 return Some(Crash::PipeTop);
             }
-            if hits_lower {
+            if below < 0.0 {
                 return Some(Crash::PipeBottom);
             }
         }
         None
     }
+}
+
+/// The bird's part of the state: what one frame of its motion reads and writes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Bird {
+    /// Top edge.
+    pub(crate) y: f64,
+    /// Velocity, px per frame (down is positive).
+    pub(crate) velocity: f64,
+    /// With a path flap: the index of the next move of the path under way.
+    pub(crate) path_step: Option<usize>,
+}
+
+impl Bird {
+    /// One frame of the bird's motion: the flap if `flap` and the bird is low enough, then the
+    /// path's next move or gravity (a set or added flap skips gravity), then the move, which
+    /// stops at the ground and, under a clamping ceiling, at the top. `noise(std)` draws each
+    /// Gaussian the frame needs, in the order the env has always drawn them.
+    pub(crate) fn advance(&mut self, r: &Rules, flap: bool, mut noise: impl FnMut(f64) -> f64) {
+        let mut flapped = false;
+        if flap && self.y > r.flap_min_y {
+            match r.flap_mode {
+                FlapMode::Set => self.velocity = r.flap_velocity + noise(r.flap_noise_std),
+                FlapMode::Add => self.velocity += r.flap_velocity + noise(r.flap_noise_std),
+                FlapMode::Path => self.path_step = Some(0),
+            }
+            flapped = true;
+        }
+        if let Some(j) = self.path_step {
+            // A path flap moves the bird by its next step; after the last one it falls from
+            // rest.
+            self.velocity = r.flap_path[j] + noise(r.flap_noise_std);
+            self.path_step = (j + 1 < r.flap_path.len()).then_some(j + 1);
+        } else if !flapped {
+            let g = r.gravity + noise(r.gravity_noise_std);
+            self.velocity = (self.velocity + g).min(r.max_fall_velocity);
+        }
+        self.y += self.velocity.min(r.ground_y - self.y - r.bird_height);
+        if r.flap_mode == FlapMode::Path && self.path_step.is_none() && self.velocity < 0.0 {
+            self.velocity = 0.0;
+        }
+        if r.ceiling == Ceiling::Clamp && self.y < 0.0 {
+            self.y = 0.0;
+        }
+    }
+}
+
+/// The crash a bird whose top edge is at `y` meets at the ground or a deadly ceiling.
+pub(crate) fn edge_crash(r: &Rules, y: f64) -> Option<Crash> {
+    if y + r.bird_height >= r.ground_y - 1.0 {
+        Some(Crash::Ground)
+    } else if r.ceiling == Ceiling::Kills && y < 0.0 {
+        Some(Crash::Ceiling)
+    } else {
+        None
+    }
+}
+
+/// How far the bird's box (top edge at `y`) is inside `pipe`'s gap while the two overlap
+/// horizontally: (below the upper pipe, above the lower pipe), px, negative where it hits that
+/// pipe, infinite where the bird is beyond that pipe's far end. None where they do not overlap.
+pub(crate) fn pipe_clearance(r: &Rules, pipe: &Pipe, y: f64) -> Option<(f64, f64)> {
+    let bx = r.bird_x;
+    if !(bx < pipe.x + r.pipe_width && bx + r.bird_width > pipe.x) {
+        return None;
+    }
+    let lower_top = pipe.gap_top + r.pipe_gap;
+    let above = if y + r.bird_height > pipe.gap_top - r.pipe_height {
+        y - pipe.gap_top
+    } else {
+        f64::INFINITY
+    };
+    let below = if y < lower_top + r.pipe_height {
+        lower_top - (y + r.bird_height)
+    } else {
+        f64::INFINITY
+    };
+    Some((above, below))
 }
 
 fn noise<R: Rng>(rng: &mut R, std: f64) -> f64 {

@@ -6,6 +6,7 @@
 //!   [`Action`], returning a [`Step`] (observation, reward, terminated, truncated, info).
 //! * [`render`] draws 80×80 grayscale frames (the CNN's input) and RGB frames for people.
 //! * [`message`] reads the agent protocol's observation of any Flappy-like game.
+//! * [`room`] says how much room a world leaves a perfect player (none: no one can pass it).
 //! * [`agents`] has the simple agents, and [`arena`] plays many seeded games in parallel with
 //!   results identical to a serial run.
 //!
@@ -26,12 +27,14 @@ pub mod arena;
 mod game;
 pub mod message;
 pub mod render;
+mod room;
 mod rules;
 
 pub use game::{
     Action, BirdBox, Crash, Env, Info, Limits, Observation, Pipe, PipeView, Scenario, Step,
     game_seed, hover_flap_rate, splitmix64,
 };
+pub use room::{Room, room};
 pub use rules::{
     Ceiling, FlapMode, MAX_FLAP_PATH, MAX_PIPES, PipeSpawn, Preset, Rules, RulesError, shown_number,
 };

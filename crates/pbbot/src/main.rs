@@ -87,6 +87,7 @@ fn run(command: args::Command) -> Result<()> {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Fit(a) => cmd::fit::run(a),
         Command::Rules(a) => cmd::rules::run(a),
+        Command::Room(a) => cmd::room::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Collect(a) => cmd::collect::run(a),
         Command::TrainPrior(a) => cmd::train_prior::run(a),

@@ -327,6 +327,29 @@ fn rules_output_is_a_valid_physics_file() {
 }
 
 #[test]
+fn room_tells_a_world_no_player_can_pass() {
+    let (code, out, err) = pbbot(&["room"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("room: at most 15.00 px"), "{out}");
+    let dir = std::env::temp_dir().join(format!("pbbot-room-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("impossible.toml");
+    // A flap that rises 75 px in a 93 px gap, and a pipe that takes 35 frames to cross.
+    std::fs::write(
+        &file,
+        "gravity = 0.79\nflap_velocity = -10.48\nmax_fall_velocity = 10.38\n\
+         pipe_speed = 2.46\npipe_gap = 93\nflap_noise_std = 0.3\n",
+    )
+    .unwrap();
+    let (code, out, err) = pbbot(&["room", "--json", "--physics", file.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let room: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(room["margin"].is_null(), "{out}");
+    assert_eq!(room["frames_in_a_pipe"], 34);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn eval_out_is_written_and_fit_prints_the_model() {
     let dir = std::env::temp_dir().join(format!("pbbot-out-{}", std::process::id()));
     let file = dir.join("sub").join("summary.json");

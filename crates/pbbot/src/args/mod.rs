@@ -12,7 +12,7 @@ pub(crate) use agent::AgentArgs;
 pub(crate) use experiment::{ExperimentArgs, ExperimentCommand, MergeArgs, OracleArgs, PaperArgs};
 pub(crate) use game::GameArgs;
 pub(crate) use learn::{CollectArgs, OptimizerArg, PriorArgs, TrainA3cArgs, TrainPriorArgs};
-pub(crate) use play::{BenchArgs, DemoArgs, EvalArgs, FitArgs, PlayArgs, RulesArgs};
+pub(crate) use play::{BenchArgs, DemoArgs, EvalArgs, FitArgs, PlayArgs, RoomArgs, RulesArgs};
 pub(crate) use serve::ServeArgs;
 pub(crate) use watch::{HumansArgs, HumansCommand, WatchArgs};
 
@@ -86,6 +86,8 @@ pub(crate) enum Command {
     Fit(FitArgs),
     /// Print a preset's rules as TOML (a starting point for `--physics FILE`).
     Rules(RulesArgs),
+    /// How much room the rules leave a perfect player, noise aside (none: no one can pass).
+    Room(RoomArgs),
     /// Measure env, renderer, rollout and prior throughput.
     Bench(BenchArgs),
     /// Record play for training the CNN prior.

@@ -1,4 +1,5 @@
-//! Flags of the commands that play games: `eval`, `demo`, `play`, `fit`, `rules`, `bench`.
+//! Flags of the commands that play games: `eval`, `demo`, `play`, `fit`, `rules`, `room`,
+//! `bench`.
 
 use super::{AgentArgs, GameArgs};
 use clap::Args;
@@ -93,6 +94,19 @@ pub(crate) struct RulesArgs {
     /// Preset to print.
     #[arg(long, default_value = "dqn")]
     pub preset: String,
+}
+
+#[derive(Args)]
+pub(crate) struct RoomArgs {
+    /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
+    #[arg(long, default_value = "dqn")]
+    pub preset: String,
+    /// TOML file overriding single fields of the preset (see `pbbot rules`).
+    #[arg(long, value_name = "FILE")]
+    pub physics: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args)]

@@ -9,6 +9,7 @@ pub(crate) mod fit;
 pub(crate) mod humans;
 pub(crate) mod play;
 pub(crate) mod prior;
+pub(crate) mod room;
 pub(crate) mod rules;
 pub(crate) mod serve;
 pub(crate) mod train_a3c;
