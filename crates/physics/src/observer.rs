@@ -409,6 +409,27 @@ impl Observer {
                     m.flap.residual_gravity_in_path = (gravity_ss / n.max(1) as f64).sqrt();
                 }
             }
+            (None, Some(seen)) => {
+                // Flaps seen, but too few to tell whether they set or add: take the kind under
+                // which a flap now would rise further (it sets while the bird falls, adds while
+                // it rises), with the moves seen. The default's weak "adds -8" would have a
+                // falling bird expect a hop where a strong set flap throws it a gap's height
+                // up, and a flap cannot be taken back: a bird that rises less than it expected
+                // can flap again, one that rises more can only wait for gravity.
+                m.flap = ActionEffect {
+                    kind: if self.velocity > 0.0 {
+                        EffectKind::Set
+                    } else {
+                        EffectKind::Add
+                    },
+                    gamma: Estimate {
+                        std: seen.std.max(defaults.flap.gamma.std),
+                        ..seen
+                    },
+                    ..defaults.flap
+                };
+                in_default.push("flap");
+            }
             _ => {
                 m.flap = defaults.flap;
                 in_default.push("flap");

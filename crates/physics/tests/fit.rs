@@ -481,6 +481,43 @@ fn a_first_frame_flap_counts_for_setting_only() {
 }
 
 #[test]
+fn one_flap_seen_is_taken_for_the_kind_that_would_rise_further_now() {
+    // A strong flap (drawn from the robustness issue's ranges) seen once, at a game's first
+    // frame: whether it sets or adds is not known yet. While the bird rises, a flap would rise
+    // further if it adds; once it falls, if it sets. The default's weak "adds -8" had a falling
+    // bird expect a hop and flap into the upper pipe of the first gap.
+    let rules = Rules {
+        gravity: 0.68,
+        flap_velocity: -10.69,
+        ..Preset::Dqn.rules()
+    };
+    for (frames, falling) in [(5, false), (25, true)] {
+        let mut frame = 0;
+        let o = observe_with(rules.clone(), frames, 3, |_| {
+            frame += 1;
+            if frame == 1 {
+                Action::Flap
+            } else {
+                Action::Idle
+            }
+        });
+        let m = o.model();
+        let want = if falling {
+            EffectKind::Set
+        } else {
+            EffectKind::Add
+        };
+        assert_eq!(m.flap.kind, want, "{frames} frames after the flap: {m}");
+        close("flap", m.flap.gamma.mean, -10.69, 1e-9);
+        // Still a guess: its spread is the default's, and the fit says so.
+        assert!(
+            m.flap.gamma.std >= 1.0 && m.defaults_in_use.contains(&"flap"),
+            "{m}"
+        );
+    }
+}
+
+#[test]
 fn flaps_from_one_speed_cannot_tell_adds_from_sets_so_the_fit_keeps_sets() {
     // A bot's first flaps often come at one rhythm (here frames 0, 5 and 10, as a game of
     // the robustness table's `fast-narrow` began), so each leaves the same velocity: "sets

@@ -807,6 +807,47 @@ fn the_improved_planner_passes_100_pipes_in_every_variant_world() {
 }
 
 #[test]
+fn a_strong_flap_seen_once_does_not_throw_the_bird_over_the_first_gap() {
+    // Drawn by bench/random_physics.py --seed 4 (file 11), a world with 20 px of room
+    // (`pbbot room`): a flap that sets -10.69 under gravity 0.68 rises 84 px, and the first
+    // pipe comes at 4.3 px a frame before a second flap is seen. Taking the one flap seen for
+    // the default's weak "adds -8", every game flapped a falling bird into the first upper
+    // pipe; judged as the kind that would rise further now, they pass.
+    let rules = Rules {
+        gravity: 0.68,
+        flap_velocity: -10.69,
+        max_fall_velocity: 9.37,
+        pipe_speed: 4.3,
+        pipe_gap: 121.0,
+        flap_noise_std: 0.3,
+        ..Preset::Dqn.rules()
+    };
+    let limits = Limits {
+        max_score: Some(5),
+        max_frames: None,
+    };
+    let passed: Vec<u32> = (1..4)
+        .map(|seed| {
+            let mut agent = PbAgent::new(
+                "pb-uniform",
+                Box::new(UniformPrior { alpha0: 1.0 }),
+                Options::improved(),
+                Budget::Samples(256),
+            );
+            play_game(
+                &mut agent,
+                &rules,
+                limits,
+                flappy::game_seed(0, seed),
+                |_, _, _| {},
+            )
+            .score
+        })
+        .collect();
+    assert_eq!(passed, [5, 5, 5]);
+}
+
+#[test]
 fn the_viability_pass_takes_the_pilot_from_high_gaps_into_a_low_one() {
     use flappy::{BirdBox, Observation, PipeView};
     use physics::Observer;
