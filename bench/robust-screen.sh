@@ -26,7 +26,9 @@ python3 bench/random_physics.py --seed "$seed" --count "${COUNT:-12}" --out "$ou
 # pass, whose losses say nothing about the bot.
 for physics in "$out"/random-*.toml; do
   room=${physics%.toml}.room.json
-  [ -s "$room" ] || "$bin" room --physics "$physics" --json > "$room"
+  if [ ! -s "$room" ]; then
+    "$bin" room --physics "$physics" --json > "$room.tmp" && mv "$room.tmp" "$room"
+  fi
 done
 i=0
 for physics in "$out"/random-*.toml; do
