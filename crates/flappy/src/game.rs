@@ -216,12 +216,10 @@ pub(crate) fn longest_wait_for_a_pipe(rules: &Rules, passes: u32, limit: u64) ->
 /// within [`MAX_FRAMES_SCANNED`] frames.
 pub(crate) fn tightest_pipe_spacing(rules: &Rules, passes: u32) -> Option<f64> {
     let mut env = Env::unchecked(rules.clone(), Limits::default());
-    let bird_mid = rules.bird_x + rules.bird_width / 2.0;
     let (mut passed, mut last, mut tightest) = (0, None::<(u32, f64)>, None::<f64>);
     for frame in 0..MAX_FRAMES_SCANNED {
         for pipe in &env.pipes[..env.pipe_count] {
-            let mid = pipe.x + rules.pipe_width / 2.0;
-            if mid <= bird_mid && bird_mid < mid + rules.pipe_speed {
+            if passes_bird(rules, pipe) {
                 if let Some((f, x)) = last {
                     let d = pipe.x - x + rules.pipe_speed * f64::from(frame - f);
                     tightest = Some(tightest.map_or(d, |t: f64| t.min(d)));
@@ -444,18 +442,8 @@ impl Env {
 
     /// How many pipes the bird passes on this frame, before the pipes move.
     fn pipes_passing(&self) -> u32 {
-        let r = &self.rules;
-        let bird_mid = r.bird_x + r.bird_width / 2.0;
-        let mut passed = 0;
-        for pipe in &self.pipes[..self.pipe_count] {
-            let pipe_mid = pipe.x + r.pipe_width / 2.0;
-            // The replicas' window is 4 px = one frame of pipe motion; scaling it with the
-            // speed keeps "exactly once per pipe" true for any pipe_speed.
-            if pipe_mid <= bird_mid && bird_mid < pipe_mid + r.pipe_speed {
-                passed += 1;
-            }
-        }
-        passed
+        let pipes = &self.pipes[..self.pipe_count];
+        pipes.iter().filter(|p| passes_bird(&self.rules, p)).count() as u32
     }
 
     /// One frame of pipe motion: move, spawn, remove.
@@ -582,6 +570,14 @@ impl Bird {
             self.y = 0.0;
         }
     }
+}
+
+/// Whether `pipe` passes the bird on this frame: its middle crosses the bird's middle. The
+/// replicas' window is 4 px = one frame of pipe motion; scaling it with the speed keeps "exactly
+/// once per pipe" true for any pipe_speed.
+fn passes_bird(r: &Rules, pipe: &Pipe) -> bool {
+    let (bird_mid, pipe_mid) = (r.bird_x + r.bird_width / 2.0, pipe.x + r.pipe_width / 2.0);
+    pipe_mid <= bird_mid && bird_mid < pipe_mid + r.pipe_speed
 }
 
 /// The crash a bird whose top edge is at `y` meets at the ground or a deadly ceiling.

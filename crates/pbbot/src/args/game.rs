@@ -10,15 +10,29 @@ use std::path::PathBuf;
 /// `eval` or `play`. A larger `--max-score` (up to 4,294,967,295) plays longer.
 pub(crate) const DEFAULT_MAX_SCORE: u32 = 1000;
 
-/// Which game: a preset and an optional TOML overlay.
+/// Which world: a preset and an optional TOML overlay.
 #[derive(Args, Clone)]
-pub(crate) struct GameArgs {
+pub(crate) struct WorldArgs {
     /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
     #[arg(long, default_value = "dqn")]
     pub preset: String,
     /// TOML file overriding single fields of the preset (see `pbbot rules`).
     #[arg(long, value_name = "FILE")]
     pub physics: Option<PathBuf>,
+}
+
+impl WorldArgs {
+    /// The preset's rules with the physics file laid over them.
+    pub(crate) fn rules(&self) -> Result<Rules> {
+        Ok(Rules::load(&self.preset, self.physics.as_deref())?)
+    }
+}
+
+/// Which game: the world and the limits.
+#[derive(Args, Clone)]
+pub(crate) struct GameArgs {
+    #[command(flatten)]
+    pub world: WorldArgs,
     /// End a game once this many pipes are passed (truncated). Without it or --max-frames, a
     /// game ends at 1000 pipes: a bot that never crashes would otherwise play forever.
     /// At least 1: a game capped at 0 would end before it began.
@@ -31,7 +45,7 @@ pub(crate) struct GameArgs {
 
 impl GameArgs {
     pub(crate) fn rules(&self) -> Result<Rules> {
-        Ok(Rules::load(&self.preset, self.physics.as_deref())?)
+        self.world.rules()
     }
 
     /// The limits asked for, or [`DEFAULT_MAX_SCORE`] pipes where neither is.
@@ -50,8 +64,10 @@ mod tests {
 
     fn game(max_score: Option<u32>, max_frames: Option<u64>) -> GameArgs {
         GameArgs {
-            preset: "dqn".into(),
-            physics: None,
+            world: WorldArgs {
+                preset: "dqn".into(),
+                physics: None,
+            },
             max_score,
             max_frames,
         }

@@ -1,6 +1,6 @@
 //! Flags of the learning commands: `collect`, `train-prior`, `prior` and `train-a3c`.
 
-use super::{AgentArgs, GameArgs};
+use super::{AgentArgs, GameArgs, WorldArgs};
 use a3c::Config;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -76,12 +76,8 @@ pub(crate) struct PriorArgs {
 pub(crate) struct TrainA3cArgs {
     #[command(flatten)]
     pub config: Config,
-    /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
-    #[arg(long, default_value = "dqn")]
-    pub preset: String,
-    /// TOML file overriding single fields of the preset (see `pbbot rules`).
-    #[arg(long, value_name = "FILE")]
-    pub physics: Option<PathBuf>,
+    #[command(flatten)]
+    pub world: WorldArgs,
     /// Checkpoint to write (safetensors; a `.json` sidecar is written beside it).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,

@@ -10,7 +10,7 @@ mod watch;
 
 pub(crate) use agent::AgentArgs;
 pub(crate) use experiment::{ExperimentArgs, ExperimentCommand, MergeArgs, OracleArgs, PaperArgs};
-pub(crate) use game::GameArgs;
+pub(crate) use game::{GameArgs, WorldArgs};
 pub(crate) use learn::{CollectArgs, OptimizerArg, PriorArgs, TrainA3cArgs, TrainPriorArgs};
 pub(crate) use play::{BenchArgs, DemoArgs, EvalArgs, FitArgs, PlayArgs, RoomArgs, RulesArgs};
 pub(crate) use serve::ServeArgs;

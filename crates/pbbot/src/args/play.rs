@@ -1,7 +1,7 @@
 //! Flags of the commands that play games: `eval`, `demo`, `play`, `fit`, `rules`, `room`,
 //! `bench`.
 
-use super::{AgentArgs, GameArgs};
+use super::{AgentArgs, GameArgs, WorldArgs};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -98,12 +98,8 @@ pub(crate) struct RulesArgs {
 
 #[derive(Args)]
 pub(crate) struct RoomArgs {
-    /// Rule preset: dqn (default), flappy-classic, gymnasium; test beds path-flap, slow-wide, thrust.
-    #[arg(long, default_value = "dqn")]
-    pub preset: String,
-    /// TOML file overriding single fields of the preset (see `pbbot rules`).
-    #[arg(long, value_name = "FILE")]
-    pub physics: Option<PathBuf>,
+    #[command(flatten)]
+    pub world: WorldArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

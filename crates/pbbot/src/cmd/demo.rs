@@ -1,6 +1,6 @@
 //! `pbbot demo`: PB-CNN and PB-Uniform in both planner modes, a table, a chart and a GIF.
 
-use crate::args::{AgentArgs, DemoArgs, GameArgs, MAX_BUDGET_MS, check_count};
+use crate::args::{AgentArgs, DemoArgs, GameArgs, MAX_BUDGET_MS, WorldArgs, check_count};
 use crate::games::play_logged;
 use crate::ui::print_table;
 use anyhow::{Result, bail};
@@ -18,8 +18,10 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
         );
     }
     let game = GameArgs {
-        preset: "dqn".into(),
-        physics: None,
+        world: WorldArgs {
+            preset: "dqn".into(),
+            physics: None,
+        },
         max_score: Some(a.max_score),
         max_frames: None,
     };

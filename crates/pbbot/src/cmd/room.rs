@@ -3,10 +3,9 @@
 
 use crate::args::RoomArgs;
 use anyhow::Result;
-use flappy::Rules;
 
 pub(crate) fn run(a: RoomArgs) -> Result<()> {
-    let rules = Rules::load(&a.preset, a.physics.as_deref())?;
+    let rules = a.world.rules()?;
     let room = flappy::room(&rules)?;
     if a.json {
         println!("{}", serde_json::to_string(&room)?);

@@ -114,7 +114,7 @@ pub(crate) fn run(a: TrainA3cArgs) -> Result<()> {
     if a.log_every == 0 || a.checkpoint_every == 0 {
         bail!("--log-every and --checkpoint-every must be at least 1");
     }
-    let rules = Rules::load(&a.preset, a.physics.as_deref())?;
+    let rules = a.world.rules()?;
     let loaded = if a.resume && a.out.exists() {
         let loaded = checkpoint::load(&a.out)?;
         let meta = loaded.meta();
