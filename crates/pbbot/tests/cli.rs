@@ -390,6 +390,8 @@ fn eval_out_is_written_and_fit_prints_the_model() {
         "true",
         "--exact-first-move",
         "true",
+        "--measured-noise-check",
+        "false",
         "--out",
         file.to_str().unwrap(),
     ]);
@@ -401,6 +403,7 @@ fn eval_out_is_written_and_fit_prints_the_model() {
     assert_eq!(v["options"]["survival_margin"], 0.0);
     assert_eq!(v["options"]["expect_unseen_gap"], true);
     assert_eq!(v["options"]["exact_first_move"], true);
+    assert_eq!(v["options"]["measured_noise_check"], false);
     assert_eq!(v["options"]["pilot"], 1.0, "the improved mode's");
     let (code, out, _) = pbbot(&["fit", "--frames", "200"]);
     assert_eq!(code, 0);

@@ -1,9 +1,9 @@
 //! PB agents: the observer, the fitted model and Algorithm 1 wired into a
 //! [`flappy::agents::Agent`].
 
-use crate::flappy_sim::FlappySim;
+use crate::flappy_sim::{FlappySim, NoiseSpread};
 use crate::record::{Recorder, Trajectory};
-use crate::survival::{CHANCE_TIE, REPASS_FRAMES, SurvivalGrid};
+use crate::survival::{CHANCE_TIE, NoisyDynamics, REPASS_FRAMES, SurvivalGrid};
 use crate::{Budget, Decision, DecisionRule, Impulses, Options, decide_checked};
 use flappy::agents::{Agent, AgentStats};
 use flappy::render::FrameStack;
@@ -87,6 +87,33 @@ struct SurvivalPass {
     grid: SurvivalGrid,
 }
 
+impl SurvivalPass {
+    /// Whether the pass no longer serves `frame`: a new pipe (its newest pipe is further
+    /// right than `newest_x`), [`REPASS_FRAMES`] since it ran, or a fit (`now`) that has
+    /// moved.
+    fn is_stale(&self, frame: u64, newest_x: f64, now: &NoisyDynamics) -> bool {
+        newest_x > self.newest_x
+            || frame - self.frame >= REPASS_FRAMES as u64
+            || !self.grid.dynamics().serves(now)
+    }
+}
+
+/// `pass`, emptied where it no longer serves `frame` under `now` (or where there is no
+/// `now`: the world runs no pass).
+fn drop_stale(
+    pass: &mut Option<SurvivalPass>,
+    frame: u64,
+    newest_x: f64,
+    now: Option<&NoisyDynamics>,
+) {
+    if now.is_none_or(|now| {
+        pass.as_ref()
+            .is_some_and(|p| p.is_stale(frame, newest_x, now))
+    }) {
+        *pass = None;
+    }
+}
+
 /// The newest pipe's x (−∞ with none on screen).
 fn newest_pipe_x(obs: &Observation) -> f64 {
     obs.pipes().last().map_or(f64::NEG_INFINITY, |p| p.x)
@@ -112,8 +139,11 @@ pub struct PbAgent {
     plans: Vec<Trajectory>,
     /// The last decision, kept only when recording plans (viewers read it).
     last: Option<Decision>,
-    /// The survival pass serving this frame, if any.
+    /// The survival pass serving this frame, if any: the noise at its bounds.
     survival: Option<SurvivalPass>,
+    /// The pass with the noise as measured, run only where the bound's would overrule
+    /// ([`Options::measured_noise_check`]), and kept while it serves.
+    survival_measured: Option<SurvivalPass>,
 }
 
 impl PbAgent {
@@ -136,6 +166,7 @@ impl PbAgent {
             plans: Vec::new(),
             last: None,
             survival: None,
+            survival_measured: None,
         }
     }
 
@@ -174,8 +205,10 @@ impl PbAgent {
 
     /// Judges `decision` by the survival pass, running a new pass where the last one is
     /// stale (a new pipe, [`REPASS_FRAMES`] since, or a fit that has moved: `sim` is this
-    /// decision's world), and takes the other action where its chance is clearly higher. The
-    /// pass's time counts in the decision's.
+    /// decision's world), and takes the other action where its chance is clearly higher
+    /// (and, with [`Options::measured_noise_check`], its mean chance over that pass and one
+    /// with the noise as measured is too).
+    /// The passes' time counts in the decision's.
     fn check_survival(
         &mut self,
         obs: &Observation,
@@ -185,45 +218,48 @@ impl PbAgent {
     ) {
         let start = Instant::now();
         let newest_x = newest_pipe_x(obs);
-        let Some(now) = sim.noisy_dynamics(self.observer.model()) else {
-            self.survival = None;
-            return;
-        };
-        let stale = self.survival.as_ref().is_none_or(|p| {
-            newest_x > p.newest_x
-                || self.frame - p.frame >= REPASS_FRAMES as u64
-                || !p.grid.dynamics().serves(&now)
-        });
-        if stale {
-            // Far enough that every frame it serves still sees its own horizon.
-            let longer = Options {
-                horizon_cap: options.horizon_cap + REPASS_FRAMES,
-                ..*options
-            };
-            let world = FlappySim::new(&self.observer, obs, &longer);
-            self.survival = world
-                .survival_grid(self.observer.model(), REPASS_FRAMES + 1)
-                .map(|grid| SurvivalPass {
-                    frame: self.frame,
-                    newest_x,
-                    grid,
-                });
+        let model = self.observer.model();
+        let bound = sim.noisy_dynamics(model, NoiseSpread::Bound);
+        let measured = sim.noisy_dynamics(model, NoiseSpread::Measured);
+        drop_stale(&mut self.survival, self.frame, newest_x, bound.as_ref());
+        drop_stale(
+            &mut self.survival_measured,
+            self.frame,
+            newest_x,
+            measured.as_ref(),
+        );
+        if bound.is_some() && self.survival.is_none() {
+            self.survival = self.new_pass(obs, options, newest_x, NoiseSpread::Bound);
         }
-        let Some(pass) = self.survival.as_mut() else {
-            return;
-        };
-        pass.newest_x = newest_x;
-        let step = (self.frame - pass.frame) as usize;
-        let velocity = self.observer.velocity();
-        let chances = if options.exact_first_move {
-            pass.grid.exact_chances(step, obs.bird.y, velocity)
-        } else {
-            pass.grid.chances(step, obs.bird.y, velocity)
-        };
-        if let Some(chances) = chances {
+        for pass in [&mut self.survival, &mut self.survival_measured]
+            .into_iter()
+            .flatten()
+        {
+            pass.newest_x = newest_x;
+        }
+        if let Some(chances) = self.chances(obs, options, NoiseSpread::Bound) {
             let chosen = decision.action.min(1);
             let other = 1 - chosen;
-            if chances[chosen] + options.survival_margin.max(CHANCE_TIE) < chances[other] {
+            let mut overrule =
+                chances[chosen] + options.survival_margin.max(CHANCE_TIE) < chances[other];
+            // Where the bound is the measured noise to within what a pass serves, the second
+            // pass would say the same.
+            let distinct = matches!((&bound, &measured), (Some(b), Some(m)) if !b.serves(m));
+            if overrule && options.measured_noise_check && distinct {
+                if self.survival_measured.is_none() {
+                    self.survival_measured =
+                        self.new_pass(obs, options, newest_x, NoiseSpread::Measured);
+                }
+                if let Some(seen) = self.chances(obs, options, NoiseSpread::Measured) {
+                    // The chance over the two noise levels, each weighed alike: where the
+                    // measured pass ties, the bound's ranking stands; where the bound's chances
+                    // are all small, its ranking weighs little.
+                    overrule =
+                        chances[chosen] + seen[chosen] + CHANCE_TIE < chances[other] + seen[other];
+                    decision.measured_chances = seen.to_vec();
+                }
+            }
+            if overrule {
                 decision.action = other;
                 decision.overruled = true;
                 // What the next decision carries must begin with what is done now.
@@ -237,9 +273,57 @@ impl PbAgent {
                     .collect();
             }
             decision.chances = chances.to_vec();
-            decision.pass_age = Some(step);
+            decision.pass_age = self
+                .survival
+                .as_ref()
+                .map(|p| (self.frame - p.frame) as usize);
         }
         decision.elapsed_ns += start.elapsed().as_nanos() as u64;
+    }
+
+    /// A survival pass from this frame's world (`obs`), its noise at `spread`, serving the
+    /// next [`REPASS_FRAMES`] frames.
+    fn new_pass(
+        &self,
+        obs: &Observation,
+        options: &Options,
+        newest_x: f64,
+        spread: NoiseSpread,
+    ) -> Option<SurvivalPass> {
+        // Far enough that every frame it serves still sees its own horizon.
+        let longer = Options {
+            horizon_cap: options.horizon_cap + REPASS_FRAMES,
+            ..*options
+        };
+        let world = FlappySim::new(&self.observer, obs, &longer);
+        world
+            .survival_grid(self.observer.model(), REPASS_FRAMES + 1, spread)
+            .map(|grid| SurvivalPass {
+                frame: self.frame,
+                newest_x,
+                grid,
+            })
+    }
+
+    /// Each first action's chance by the pass at `spread` serving this frame (`None`
+    /// without one, or past its kept steps).
+    fn chances(
+        &self,
+        obs: &Observation,
+        options: &Options,
+        spread: NoiseSpread,
+    ) -> Option<[f64; 2]> {
+        let pass = match spread {
+            NoiseSpread::Bound => self.survival.as_ref(),
+            NoiseSpread::Measured => self.survival_measured.as_ref(),
+        }?;
+        let step = (self.frame - pass.frame) as usize;
+        let velocity = self.observer.velocity();
+        if options.exact_first_move {
+            pass.grid.exact_chances(step, obs.bird.y, velocity)
+        } else {
+            pass.grid.chances(step, obs.bird.y, velocity)
+        }
     }
 }
 
@@ -258,6 +342,7 @@ impl Agent for PbAgent {
         self.last_action = None;
         self.carried.clear();
         self.survival = None;
+        self.survival_measured = None;
         self.stats = AgentStats::default();
         self.observer.new_game(first);
     }

@@ -411,12 +411,26 @@ fn noise_measured(model: &FittedModel) -> bool {
 
 /// Gravity's and the flap's sds at their 99% bounds, where the fit has measured them.
 fn measured_noise(model: &FittedModel) -> Option<(f64, f64)> {
-    noise_measured(model).then(|| {
-        (
-            cautious_std(&model.idle.gamma),
-            cautious_std(&model.flap.gamma),
-        )
-    })
+    noise_sds(model, NoiseSpread::Bound)
+}
+
+/// Which of the fitted noise's sds a survival pass steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoiseSpread {
+    /// Each sd at its 99% upper bound, as large as its samples allow (as the margins take
+    /// it): cautious where few were seen.
+    Bound,
+    /// Each sd as its samples measured it.
+    Measured,
+}
+
+/// Gravity's and the flap's sds at `spread`, where the fit has measured them.
+fn noise_sds(model: &FittedModel, spread: NoiseSpread) -> Option<(f64, f64)> {
+    let sd = |e: &Estimate| match spread {
+        NoiseSpread::Bound => cautious_std(e),
+        NoiseSpread::Measured => e.std.max(0.0),
+    };
+    noise_measured(model).then(|| (sd(&model.idle.gamma), sd(&model.flap.gamma)))
 }
 
 /// Whether sds at their bounds are no noise at all: rounding leaves a deterministic fit's sd
@@ -731,11 +745,16 @@ impl FlappySim {
     }
 
     /// The survival pass ([`crate::survival`]) over this world's horizon under `model`'s
-    /// noise (each sd as large as its samples allow, as the margins take it), keeping the
-    /// values of its first `kept` + 1 steps; `None` where the flap is a path, impulses are
-    /// drawn per step, or the fit has measured no noise.
-    pub fn survival_grid(&self, model: &FittedModel, kept: usize) -> Option<SurvivalGrid> {
-        let dynamics = self.noisy_dynamics(model)?;
+    /// noise, its sds at `spread`, keeping the values of its first `kept` + 1 steps; `None`
+    /// where the flap is a path, impulses are drawn per step, or the fit has measured no
+    /// noise.
+    pub fn survival_grid(
+        &self,
+        model: &FittedModel,
+        kept: usize,
+        spread: NoiseSpread,
+    ) -> Option<SurvivalGrid> {
+        let dynamics = self.noisy_dynamics(model, spread)?;
         if let Some(next) = &self.next_unseen {
             let gaps = gap_top_nodes(&self.gap_support)
                 .into_iter()
@@ -753,12 +772,17 @@ impl FlappySim {
     }
 
     /// What [`FlappySim::survival_grid`] would step: this world's means, with `model`'s
-    /// noise as the margins take it; `None` where it runs no pass.
-    pub fn noisy_dynamics(&self, model: &FittedModel) -> Option<NoisyDynamics> {
+    /// noise at `spread`; `None` where it runs no pass.
+    pub fn noisy_dynamics(
+        &self,
+        model: &FittedModel,
+        spread: NoiseSpread,
+    ) -> Option<NoisyDynamics> {
         if !self.exact_impulses {
             return None;
         }
-        let (gravity_sd, flap_sd) = measured_noise(model).filter(|&(g, f)| g > 0.0 || f > 0.0)?;
+        let (gravity_sd, flap_sd) =
+            noise_sds(model, spread).filter(|&(g, f)| g > 0.0 || f > 0.0)?;
         Some(NoisyDynamics {
             gravity: self.idle_mean,
             gravity_sd,
@@ -1118,7 +1142,7 @@ mod tests {
         let (observer, obs) = noisy_mid_game_view();
         let sim = FlappySim::new(&observer, &obs, &Options::improved());
         let grid = sim
-            .survival_grid(observer.model(), 3)
+            .survival_grid(observer.model(), 3, NoiseSpread::Bound)
             .expect("gravity's noise is measured");
         assert_eq!(grid.steps(), 4);
         let [idle, flap] = grid.chances(0, obs.bird.y, observer.velocity()).unwrap();
@@ -1126,13 +1150,21 @@ mod tests {
         // No noise, no pass: the exact game, and impulses drawn per step.
         let (exact, exact_obs) = mid_game_view();
         let plain = FlappySim::new(&exact, &exact_obs, &Options::improved());
-        assert!(plain.survival_grid(exact.model(), 3).is_none());
+        assert!(
+            plain
+                .survival_grid(exact.model(), 3, NoiseSpread::Bound)
+                .is_none()
+        );
         let sampled = Options {
             impulses: Impulses::Sampled,
             ..Options::improved()
         };
         let drawn = FlappySim::new(&observer, &obs, &sampled);
-        assert!(drawn.survival_grid(observer.model(), 3).is_none());
+        assert!(
+            drawn
+                .survival_grid(observer.model(), 3, NoiseSpread::Bound)
+                .is_none()
+        );
     }
 
     #[test]
@@ -1183,7 +1215,7 @@ mod tests {
                 ..Options::improved()
             };
             FlappySim::new(&observer, &obs, &opts)
-                .survival_grid(model, 41)
+                .survival_grid(model, 41, NoiseSpread::Bound)
                 .unwrap()
         };
         let states = (0..40)

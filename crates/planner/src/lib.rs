@@ -132,6 +132,11 @@ pub struct Decision {
     /// survival pass ([`Options::survival_grid`]; empty where it did not run).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub chances: Vec<f64>,
+    /// Per first action, its chance by a second pass with the noise as measured, where the
+    /// first would have overruled the sampled choice
+    /// ([`Options::measured_noise_check`]; empty where it did not run).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub measured_chances: Vec<f64>,
     /// Frames since the survival pass that judged this decision ran (0: it ran for this one;
     /// `None` where no pass judged it), so a trace shows which pass each chance came from.
     #[serde(default, skip_serializing_if = "Option::is_none")]

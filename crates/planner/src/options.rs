@@ -302,6 +302,14 @@ pub struct Options {
     /// saved before it existed read as false.
     #[serde(default)]
     pub exact_first_move: bool,
+    /// The survival pass ([`Options::survival_grid`]) steps the noise at its 99% bounds,
+    /// which from few samples lie far beyond what was seen (80 times the sd measured from
+    /// two flaps): there every action's chance is small and the bound's ranking of them is
+    /// noise. With this, where the bound's pass would overrule the sampled choice, a second
+    /// pass steps the noise as measured, and the other action is taken only where its mean
+    /// chance over the two passes is the higher. false = the bound's pass alone decides. Options saved before it existed read as false.
+    #[serde(default)]
+    pub measured_noise_check: bool,
 }
 
 fn viability_off() -> Viability {
@@ -360,6 +368,7 @@ impl Options {
             survival_margin: SURVIVAL_MARGIN,
             expect_unseen_gap: false,
             exact_first_move: false,
+            measured_noise_check: false,
         }
     }
 
@@ -372,7 +381,7 @@ impl Options {
     /// prefix of up to 1 + 4 actions, and, in worlds with fitted noise, the survival pass
     /// ([`Options::survival_grid`]) taking the action it finds likelier to survive
     /// ([`Options::survival_margin`] 0, [`Options::expect_unseen_gap`],
-    /// [`Options::exact_first_move`]), and, in worlds whose fit has measured no noise, the viability pass
+    /// [`Options::exact_first_move`], [`Options::measured_noise_check`]), and, in worlds whose fit has measured no noise, the viability pass
     /// ([`Viability::Auto`]) steering the pilot. The pass stays off where the fit has noise: a
     /// screen on noisy worlds lost games with it (docs/results.md), and there the survival pass
     /// judges the first action.
@@ -421,6 +430,10 @@ impl Options {
             survival_margin: 0.0,
             expect_unseen_gap: true,
             exact_first_move: true,
+            // A world whose first two flaps came out 0.45 apart had a flap sd bounded at 26:
+            // both chances near 5%, the pass overruled a flap that every sampled plan survived
+            // by 0.0007, and the bird could no longer reach the first gap (docs/results.md).
+            measured_noise_check: true,
             // On every noiseless row played with it, no game lost; without it PB-CNN N = 32
             // lost 9 games of 20 over 10,000 pipes (docs/results.md, the 10,000-pipe table).
             viability: Viability::Auto,
@@ -492,11 +505,13 @@ mod tests {
         assert!(fields.remove("survival_margin").is_some());
         assert!(fields.remove("expect_unseen_gap").is_some());
         assert!(fields.remove("exact_first_move").is_some());
+        assert!(fields.remove("measured_noise_check").is_some());
         let read: Options = serde_json::from_value(saved).unwrap();
         let before = Options {
             survival_margin: SURVIVAL_MARGIN,
             expect_unseen_gap: false,
             exact_first_move: false,
+            measured_noise_check: false,
             ..Options::improved()
         };
         assert_eq!(read, before);

@@ -484,6 +484,7 @@ impl<'a, S: Simulator> Search<'a, S> {
                 .map_or_else(Vec::new, |n| n[..self.k].to_vec()),
             best_by_first,
             chances: Vec::new(),
+            measured_chances: Vec::new(),
             pass_age: None,
             overruled: false,
             fell_back,

@@ -848,6 +848,52 @@ fn a_strong_flap_seen_once_does_not_throw_the_bird_over_the_first_gap() {
 }
 
 #[test]
+fn two_flaps_seen_do_not_let_the_noise_bound_overrule_a_flap_every_plan_survives() {
+    // Drawn by bench/random_physics.py --seed 4 (file 6). Its first two flaps came out 0.45
+    // apart, so the flap's sd at its 99% bound was 26 (80 times the 0.32 measured): by that
+    // pass every action's chance was about 5%, and 30 frames in it took idling, 0.0007
+    // likelier, over a flap that every sampled plan survived; the bird, falling at 13 px a
+    // frame below the first gap, could no longer reach it. Weighed with a pass on the noise
+    // as measured, the flap stands.
+    let rules = Rules {
+        gravity: 1.33,
+        flap_velocity: -8.14,
+        max_fall_velocity: 13.29,
+        pipe_speed: 4.54,
+        pipe_gap: 115.0,
+        flap_noise_std: 0.3,
+        gravity_noise_std: 0.1,
+        ..Preset::Dqn.rules()
+    };
+    let limits = Limits {
+        max_score: Some(3),
+        max_frames: None,
+    };
+    let play = |measured_noise_check: bool| {
+        let mut agent = PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: 1.0 }),
+            Options {
+                measured_noise_check,
+                ..Options::improved()
+            },
+            Budget::Samples(256),
+        );
+        let r = play_game(
+            &mut agent,
+            &rules,
+            limits,
+            3_385_502_555_577_140_607,
+            |_, _, _| {},
+        );
+        (r.score, r.crash)
+    };
+    assert_eq!(play(true), (3, None));
+    // The game it mends: the bound's pass alone loses it at the first pipe.
+    assert_eq!(play(false).0, 0);
+}
+
+#[test]
 fn the_viability_pass_takes_the_pilot_from_high_gaps_into_a_low_one() {
     use flappy::{BirdBox, Observation, PipeView};
     use physics::Observer;

@@ -145,6 +145,11 @@ pub(crate) struct AgentArgs {
     /// chance to keep the bird clear of the next frame's obstacles (true/false).
     #[arg(long)]
     pub exact_first_move: Option<bool>,
+    /// Override: the survival pass overrules the sampled choice only where the other action's
+    /// mean chance over it and a second pass, with the noise as measured rather than at its
+    /// 99% bound, is the higher (true/false).
+    #[arg(long)]
+    pub measured_noise_check: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -213,6 +218,7 @@ impl AgentArgs {
         o.survival_grid = self.survival_grid.unwrap_or(o.survival_grid);
         o.expect_unseen_gap = self.expect_unseen_gap.unwrap_or(o.expect_unseen_gap);
         o.exact_first_move = self.exact_first_move.unwrap_or(o.exact_first_move);
+        o.measured_noise_check = self.measured_noise_check.unwrap_or(o.measured_noise_check);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!(
@@ -398,6 +404,7 @@ impl AgentArgs {
             survival_margin: None,
             expect_unseen_gap: None,
             exact_first_move: None,
+            measured_noise_check: None,
             round: None,
             parallel_samples: false,
         }

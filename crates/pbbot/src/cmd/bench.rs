@@ -6,7 +6,7 @@ use crate::summary::median;
 use anyhow::{Result, bail};
 use flappy::render::{FRAME_LEN, render80};
 use flappy::{Action, Env, Limits, Preset};
-use planner::flappy_sim::{FlappySim, mid_game, mid_game_view, noisy_mid_game_view};
+use planner::flappy_sim::{FlappySim, NoiseSpread, mid_game, mid_game_view, noisy_mid_game_view};
 use planner::survival::REPASS_FRAMES;
 use planner::{Budget, Options, Viability, decide};
 use rayon::prelude::*;
@@ -204,7 +204,11 @@ pub(crate) fn run(a: BenchArgs) -> Result<()> {
         let world = FlappySim::new(&noisy_observer, &noisy_obs, opts);
         rate(a.repeats, || {
             for _ in 0..passes {
-                black_box(world.survival_grid(noisy_observer.model(), REPASS_FRAMES + 1));
+                black_box(world.survival_grid(
+                    noisy_observer.model(),
+                    REPASS_FRAMES + 1,
+                    NoiseSpread::Bound,
+                ));
             }
             passes
         })
