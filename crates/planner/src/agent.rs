@@ -115,6 +115,24 @@ fn drop_stale(
 }
 
 /// The newest pipe's x (−∞ with none on screen).
+/// Whether the survival pass overrules the sampled first action `chosen`: the other's chance
+/// must beat it by more than `margin` ([`Options::survival_margin`], and never by less than
+/// [`CHANCE_TIE`]). With `measured`, the chances of a second pass with the noise as measured
+/// ([`Options::measured_noise_check`]), that holds for the mean chance over the two passes,
+/// each weighed alike: where the measured pass ties, the bound's ranking stands; where the
+/// bound's chances are all small, its ranking weighs little. The margin applies to the mean, so
+/// to twice that on the sums, while a margin of 0 keeps the tie on the sums as it is.
+fn overrules(bound: &[f64; 2], measured: Option<&[f64; 2]>, chosen: usize, margin: f64) -> bool {
+    let other = 1 - chosen;
+    match measured {
+        None => bound[chosen] + margin.max(CHANCE_TIE) < bound[other],
+        Some(seen) => {
+            bound[chosen] + seen[chosen] + (2.0 * margin).max(CHANCE_TIE)
+                < bound[other] + seen[other]
+        }
+    }
+}
+
 fn newest_pipe_x(obs: &Observation) -> f64 {
     obs.pipes().last().map_or(f64::NEG_INFINITY, |p| p.x)
 }
@@ -240,8 +258,8 @@ impl PbAgent {
         if let Some(chances) = self.chances(obs, options, NoiseSpread::Bound) {
             let chosen = decision.action.min(1);
             let other = 1 - chosen;
-            let mut overrule =
-                chances[chosen] + options.survival_margin.max(CHANCE_TIE) < chances[other];
+            let margin = options.survival_margin;
+            let mut overrule = overrules(&chances, None, chosen, margin);
             // Where the bound is the measured noise to within what a pass serves, the second
             // pass would say the same.
             let distinct = matches!((&bound, &measured), (Some(b), Some(m)) if !b.serves(m));
@@ -251,11 +269,7 @@ impl PbAgent {
                         self.new_pass(obs, options, newest_x, NoiseSpread::Measured);
                 }
                 if let Some(seen) = self.chances(obs, options, NoiseSpread::Measured) {
-                    // The chance over the two noise levels, each weighed alike: where the
-                    // measured pass ties, the bound's ranking stands; where the bound's chances
-                    // are all small, its ranking weighs little.
-                    overrule =
-                        chances[chosen] + seen[chosen] + CHANCE_TIE < chances[other] + seen[other];
+                    overrule = overrules(&chances, Some(&seen), chosen, margin);
                     decision.measured_chances = seen.to_vec();
                 }
             }
@@ -421,5 +435,45 @@ impl Agent for PbAgent {
 
     fn stats(&self) -> AgentStats {
         self.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::overrules;
+
+    #[test]
+    fn a_margin_of_zero_still_ties_the_pass_rounding() {
+        assert!(!overrules(&[1.0, 1.0 - 5e-7], None, 1, 0.0));
+        assert!(!overrules(&[1.0 - 5e-7, 1.0], None, 0, 0.0));
+        assert!(overrules(&[0.5, 0.6], None, 0, 0.0));
+        // On the two passes' sums the tie is the same 1e-6, as before the margin reached them.
+        assert!(!overrules(
+            &[0.5, 0.5 + 6e-7],
+            Some(&[0.3, 0.3 + 3e-7]),
+            0,
+            0.0
+        ));
+        assert!(overrules(
+            &[0.5, 0.5 + 6e-7],
+            Some(&[0.3, 0.3 + 6e-7]),
+            0,
+            0.0
+        ));
+    }
+
+    #[test]
+    fn a_set_margin_holds_for_the_mean_over_the_two_passes() {
+        let bound = [0.1, 0.5];
+        assert!(overrules(&bound, None, 0, 0.2));
+        assert!(!overrules(&bound, None, 0, 0.4));
+        // Mean edge 0.25 of the other action: above a margin of 0.2, below one of 0.3.
+        assert!(overrules(&bound, Some(&[0.8, 0.9]), 0, 0.2));
+        assert!(!overrules(&bound, Some(&[0.8, 0.9]), 0, 0.3));
+        // Mean edge 0.15: the bound's 0.4 alone clears a margin of 0.2, the mean does not.
+        assert!(!overrules(&bound, Some(&[0.8, 0.7]), 0, 0.2));
+        assert!(overrules(&bound, Some(&[0.8, 0.7]), 0, 0.1));
+        // The same for a sampled flap.
+        assert!(!overrules(&[0.5, 0.1], Some(&[0.7, 0.8]), 1, 0.2));
     }
 }

@@ -278,7 +278,8 @@ pub struct Options {
     #[serde(default)]
     pub survival_grid: bool,
     /// How much more likely (in chance to survive) the other first action must be, by the
-    /// survival pass, to overrule the sampled choice ([`Options::survival_grid`]); in [0, 1].
+    /// survival pass (with [`Options::measured_noise_check`], by its mean over the two
+    /// passes), to overrule the sampled choice ([`Options::survival_grid`]); in [0, 1].
     /// A margin below [`crate::survival::CHANCE_TIE`] acts as that: the pass's rounding is no
     /// edge. Options saved before it existed read as [`SURVIVAL_MARGIN`], the planner they
     /// were saved from.
@@ -307,7 +308,8 @@ pub struct Options {
     /// two flaps): there every action's chance is small and the bound's ranking of them is
     /// noise. With this, where the bound's pass would overrule the sampled choice, a second
     /// pass steps the noise as measured, and the other action is taken only where its mean
-    /// chance over the two passes is the higher. false = the bound's pass alone decides. Options saved before it existed read as false.
+    /// chance over the two passes is higher by more than [`Options::survival_margin`].
+    /// false = the bound's pass alone decides. Options saved before it existed read as false.
     #[serde(default)]
     pub measured_noise_check: bool,
 }
