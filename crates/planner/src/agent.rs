@@ -114,7 +114,6 @@ fn drop_stale(
     }
 }
 
-/// The newest pipe's x (−∞ with none on screen).
 /// Whether the survival pass overrules the sampled first action `chosen`: the other's chance
 /// must beat it by more than `margin` ([`Options::survival_margin`], and never by less than
 /// [`CHANCE_TIE`]). With `measured`, the chances of a second pass with the noise as measured
@@ -133,6 +132,7 @@ fn overrules(bound: &[f64; 2], measured: Option<&[f64; 2]>, chosen: usize, margi
     }
 }
 
+/// The newest pipe's x (−∞ with none on screen).
 fn newest_pipe_x(obs: &Observation) -> f64 {
     obs.pipes().last().map_or(f64::NEG_INFINITY, |p| p.x)
 }
