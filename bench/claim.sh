@@ -11,3 +11,20 @@ claim() {
     echo $$ > "$file"
   fi
 }
+
+# play_claimed FILE CMD...: plays a game claimed by `claim FILE`, with FILE naming the game's
+# own process while it runs, so stopping the script that started it (pkill, TERM) leaves the
+# game to finish under its claim instead of freeing it for another run to replay. Ctrl-C
+# (INT) stops the game too. Returns CMD's status; FILE is removed once CMD succeeds.
+play_claimed() {
+  local file=$1 game status=0
+  shift
+  "$@" &
+  game=$!
+  echo "$game" > "$file"
+  trap 'kill "$game" 2>/dev/null' INT
+  wait "$game" || status=$?
+  trap - INT
+  [ "$status" -eq 0 ] && rm -f "$file"
+  return "$status"
+}

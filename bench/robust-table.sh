@@ -43,9 +43,9 @@ run() {
       [ -s "$dir/game-$k.json" ] && continue
       claim "$dir/.game-$k.claim" || continue
       echo "== $name game $k"
-      "$bin" eval --agent pb-uniform "${budget[@]}" --games 1 --first-game "$k" \
-        --seed 0 --max-score "$cap" --threads 1 "$@" "${flags[@]}" --json --out "$dir/game-$k.json" >/dev/null
-      rm -f "$dir/.game-$k.claim"
+      play_claimed "$dir/.game-$k.claim" "$bin" eval --agent pb-uniform "${budget[@]}" \
+        --games 1 --first-game "$k" --seed 0 --max-score "$cap" --threads 1 "$@" "${flags[@]}" \
+        --json --out "$dir/game-$k.json" >/dev/null
     done
     return
   fi

@@ -36,9 +36,8 @@ for preset in "${presets[@]}"; do
     [ -s "$file" ] && continue
     claim "$dir/.game-$k.claim" || continue
     echo "== $preset game $k"
-    "$bin" eval --preset "$preset" --agent pb-uniform "${budget[@]}" --games 1 \
-      --first-game "$k" --seed 0 --max-score "$cap" --threads 1 "${flags[@]}" --json \
-      --out "$file" >/dev/null
-    rm -f "$dir/.game-$k.claim"
+    play_claimed "$dir/.game-$k.claim" "$bin" eval --preset "$preset" --agent pb-uniform \
+      "${budget[@]}" --games 1 --first-game "$k" --seed 0 --max-score "$cap" --threads 1 \
+      "${flags[@]}" --json --out "$file" >/dev/null
   done
 done
