@@ -104,6 +104,9 @@ pub struct FlappySim {
     ceiling_clamp: bool,
     /// No path flap and no impulse noise: a step is a select between two velocities.
     exact_impulses: bool,
+    /// The survival pass runs where the fit has measured no noise: the flap adds, so the
+    /// viability pass cannot run ([`Options::survival_without_noise`]).
+    pass_without_noise: bool,
     /// Some clearance margin is positive: without one, every step that does not crash is
     /// clear, and the margin arithmetic is skipped.
     margined: bool,
@@ -688,6 +691,7 @@ impl FlappySim {
             uncapped,
             prefer_room: opts.prefer_room,
             exact_impulses: !noisy && model.flap.kind != EffectKind::Path,
+            pass_without_noise: opts.survival_without_noise && model.flap.kind == EffectKind::Add,
             margins,
             gap_support,
             gap_span,
@@ -747,7 +751,7 @@ impl FlappySim {
     /// The survival pass ([`crate::survival`]) over this world's horizon under `model`'s
     /// noise, its sds at `spread`, keeping the values of its first `kept` + 1 steps; `None`
     /// where the flap is a path, impulses are drawn per step, or the fit has measured no
-    /// noise.
+    /// noise (a flap that adds aside, with [`Options::survival_without_noise`]).
     pub fn survival_grid(
         &self,
         model: &FittedModel,
@@ -781,8 +785,8 @@ impl FlappySim {
         if !self.exact_impulses {
             return None;
         }
-        let (gravity_sd, flap_sd) =
-            noise_sds(model, spread).filter(|&(g, f)| g > 0.0 || f > 0.0)?;
+        let (gravity_sd, flap_sd) = noise_sds(model, spread)
+            .filter(|&(g, f)| g > 0.0 || f > 0.0 || self.pass_without_noise)?;
         Some(NoisyDynamics {
             gravity: self.idle_mean,
             gravity_sd,

@@ -274,7 +274,8 @@ pub struct Options {
     /// best from then on; where the sampled choice's chance is more than
     /// [`Options::survival_margin`] below the other action's, the other is taken. false = the
     /// sampled choice stands. Only worlds with fitted noise and a flap that sets or adds a
-    /// velocity are changed. Options saved before it existed read as false.
+    /// velocity are changed (and with [`Options::survival_without_noise`], noiseless worlds
+    /// whose flap adds). Options saved before it existed read as false.
     #[serde(default)]
     pub survival_grid: bool,
     /// How much more likely (in chance to survive) the other first action must be, by the
@@ -312,6 +313,15 @@ pub struct Options {
     /// false = the bound's pass alone decides. Options saved before it existed read as false.
     #[serde(default)]
     pub measured_noise_check: bool,
+    /// The survival pass ([`Options::survival_grid`]) also runs where the fit has measured
+    /// gravity's and the flap's noise and found none, if the flap adds to the velocity: there
+    /// the viability pass cannot run (its velocities are the chain after a flap that sets
+    /// them), so without this only the sampled plans judge, and where few of them survive the
+    /// bird is flown by the longest survivor. With no noise the pass is a search for a course
+    /// that survives. false = no pass where the fit is noiseless. Options saved before it
+    /// existed read as false.
+    #[serde(default)]
+    pub survival_without_noise: bool,
 }
 
 fn viability_off() -> Viability {
@@ -371,6 +381,7 @@ impl Options {
             expect_unseen_gap: false,
             exact_first_move: false,
             measured_noise_check: false,
+            survival_without_noise: false,
         }
     }
 
@@ -384,7 +395,8 @@ impl Options {
     /// ([`Options::survival_grid`]) taking the action it finds likelier to survive
     /// ([`Options::survival_margin`] 0, [`Options::expect_unseen_gap`],
     /// [`Options::exact_first_move`], [`Options::measured_noise_check`]), and, in worlds whose fit has measured no noise, the viability pass
-    /// ([`Viability::Auto`]) steering the pilot. The pass stays off where the fit has noise: a
+    /// ([`Viability::Auto`]) steering the pilot, or where the flap adds, the survival pass
+    /// without noise ([`Options::survival_without_noise`]). The pass stays off where the fit has noise: a
     /// screen on noisy worlds lost games with it (docs/results.md), and there the survival pass
     /// judges the first action.
     /// [`Options::prefer_room`] stays off: on noisy flaps it lost 14 games of 20 (docs/results.md).
@@ -436,6 +448,10 @@ impl Options {
             // both chances near 5%, the pass overruled a flap that every sampled plan survived
             // by 0.0007, and the bird could no longer reach the first gap (docs/results.md).
             measured_noise_check: true,
+            // A noiseless `thrust` game lost at its first pipe: after the flap that showed it
+            // adds, no sampled plan of 2048 survived in 26 decisions, where a course through
+            // both pipes on screen was open (docs/results.md).
+            survival_without_noise: true,
             // On every noiseless row played with it, no game lost; without it PB-CNN N = 32
             // lost 9 games of 20 over 10,000 pipes (docs/results.md, the 10,000-pipe table).
             viability: Viability::Auto,
@@ -508,12 +524,14 @@ mod tests {
         assert!(fields.remove("expect_unseen_gap").is_some());
         assert!(fields.remove("exact_first_move").is_some());
         assert!(fields.remove("measured_noise_check").is_some());
+        assert!(fields.remove("survival_without_noise").is_some());
         let read: Options = serde_json::from_value(saved).unwrap();
         let before = Options {
             survival_margin: SURVIVAL_MARGIN,
             expect_unseen_gap: false,
             exact_first_move: false,
             measured_noise_check: false,
+            survival_without_noise: false,
             ..Options::improved()
         };
         assert_eq!(read, before);

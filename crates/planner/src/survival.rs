@@ -246,7 +246,16 @@ impl SurvivalGrid {
             .fold(y_min + DY, f64::max);
         let dy = DY.max((y_max - y_min) / MAX_Y_ROWS);
         let ny = ((y_max - y_min) / dy).ceil() as usize + 2;
-        let fastest_rise = dynamics.flap.min(0.0) - 4.0 * dynamics.flap_sd;
+        let one_flap = dynamics.flap.min(0.0) - 4.0 * dynamics.flap_sd;
+        // Flaps that add stack, so the bird may rise at any speed; a velocity below the grid
+        // is judged as its edge row's slower rise, which can stop where the faster one cannot.
+        // So the rows reach the fastest rise that gravity stops within the grid's heights:
+        // any faster one leaves them, as its edge row does.
+        let fastest_rise = if dynamics.flap_sets || dynamics.gravity <= 0.0 {
+            one_flap
+        } else {
+            one_flap.min(-(2.0 * dynamics.gravity * (y_max - y_min)).sqrt())
+        };
         let v_min = fastest_rise - V_PAD;
         let v_max = dynamics.max_fall.max(v_min) + V_PAD;
         let dv = DV.max((v_max - v_min) / MAX_V_ROWS);

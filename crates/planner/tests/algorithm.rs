@@ -894,6 +894,40 @@ fn two_flaps_seen_do_not_let_the_noise_bound_overrule_a_flap_every_plan_survives
 }
 
 #[test]
+fn a_flap_that_adds_is_judged_by_the_survival_pass_once_the_fit_finds_no_noise() {
+    // `thrust` (a flap adds -7), game 15 of `pbbot eval --preset thrust --seed 0`: two flaps
+    // at the start cannot tell sets from adds, so the bird falls towards the first gap
+    // trusting a flap that sets; the one it then takes adds, and from there no sampled plan
+    // of 2048 survived in 26 decisions while a course through the two pipes on screen was
+    // open. The fit is noiseless, and the viability pass needs a flap that sets.
+    let limits = Limits {
+        max_score: Some(3),
+        max_frames: None,
+    };
+    let play = |survival_without_noise: bool| {
+        let mut agent = PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: 1.0 }),
+            Options {
+                survival_without_noise,
+                ..Options::improved()
+            },
+            Budget::Samples(1024),
+        );
+        let r = play_game(
+            &mut agent,
+            &Preset::Thrust.rules(),
+            limits,
+            639_582_969_967_738_371,
+            |_, _, _| {},
+        );
+        (r.score, r.crash)
+    };
+    assert_eq!(play(true), (3, None));
+    assert_eq!(play(false), (0, Some(flappy::Crash::PipeTop)));
+}
+
+#[test]
 fn the_viability_pass_takes_the_pilot_from_high_gaps_into_a_low_one() {
     use flappy::{BirdBox, Observation, PipeView};
     use physics::Observer;

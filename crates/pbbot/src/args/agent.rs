@@ -150,6 +150,10 @@ pub(crate) struct AgentArgs {
     /// 99% bound, is the higher (true/false).
     #[arg(long)]
     pub measured_noise_check: Option<bool>,
+    /// Override: the survival pass also runs where the fit has measured no noise and the flap
+    /// adds to the velocity, where the viability pass cannot run (true/false).
+    #[arg(long)]
+    pub survival_without_noise: Option<bool>,
     /// Samples per synchronous round (α and h update between rounds).
     #[arg(long)]
     pub round: Option<usize>,
@@ -219,6 +223,9 @@ impl AgentArgs {
         o.expect_unseen_gap = self.expect_unseen_gap.unwrap_or(o.expect_unseen_gap);
         o.exact_first_move = self.exact_first_move.unwrap_or(o.exact_first_move);
         o.measured_noise_check = self.measured_noise_check.unwrap_or(o.measured_noise_check);
+        o.survival_without_noise = self
+            .survival_without_noise
+            .unwrap_or(o.survival_without_noise);
         if let Some(f) = self.pilot {
             if !(0.0..=1.0).contains(&f) {
                 bail!(
@@ -405,6 +412,7 @@ impl AgentArgs {
             expect_unseen_gap: None,
             exact_first_move: None,
             measured_noise_check: None,
+            survival_without_noise: None,
             round: None,
             parallel_samples: false,
         }
