@@ -847,6 +847,28 @@ fn a_strong_flap_seen_once_does_not_throw_the_bird_over_the_first_gap() {
     assert_eq!(passed, [5, 5, 5]);
 }
 
+/// PB-Uniform with `options` and `samples` plans a decision, in game `seed` of `rules` capped
+/// at 3 pipes: its score and crash.
+fn three_pipes(
+    options: Options,
+    rules: &Rules,
+    samples: u64,
+    seed: u64,
+) -> (u32, Option<flappy::Crash>) {
+    let mut agent = PbAgent::new(
+        "pb-uniform",
+        Box::new(UniformPrior { alpha0: 1.0 }),
+        options,
+        Budget::Samples(samples),
+    );
+    let limits = Limits {
+        max_score: Some(3),
+        max_frames: None,
+    };
+    let r = play_game(&mut agent, rules, limits, seed, |_, _, _| {});
+    (r.score, r.crash)
+}
+
 #[test]
 fn two_flaps_seen_do_not_let_the_noise_bound_overrule_a_flap_every_plan_survives() {
     // Drawn by bench/random_physics.py --seed 4 (file 6). Its first two flaps came out 0.45
@@ -865,28 +887,12 @@ fn two_flaps_seen_do_not_let_the_noise_bound_overrule_a_flap_every_plan_survives
         gravity_noise_std: 0.1,
         ..Preset::Dqn.rules()
     };
-    let limits = Limits {
-        max_score: Some(3),
-        max_frames: None,
-    };
     let play = |measured_noise_check: bool| {
-        let mut agent = PbAgent::new(
-            "pb-uniform",
-            Box::new(UniformPrior { alpha0: 1.0 }),
-            Options {
-                measured_noise_check,
-                ..Options::improved()
-            },
-            Budget::Samples(256),
-        );
-        let r = play_game(
-            &mut agent,
-            &rules,
-            limits,
-            3_385_502_555_577_140_607,
-            |_, _, _| {},
-        );
-        (r.score, r.crash)
+        let options = Options {
+            measured_noise_check,
+            ..Options::improved()
+        };
+        three_pipes(options, &rules, 256, 3_385_502_555_577_140_607)
     };
     assert_eq!(play(true), (3, None));
     // The game it mends: the bound's pass alone loses it at the first pipe.
@@ -900,28 +906,17 @@ fn a_flap_that_adds_is_judged_by_the_survival_pass_once_the_fit_finds_no_noise()
     // trusting a flap that sets; the one it then takes adds, and from there no sampled plan
     // of 2048 survived in 26 decisions while a course through the two pipes on screen was
     // open. The fit is noiseless, and the viability pass needs a flap that sets.
-    let limits = Limits {
-        max_score: Some(3),
-        max_frames: None,
-    };
     let play = |survival_without_noise: bool| {
-        let mut agent = PbAgent::new(
-            "pb-uniform",
-            Box::new(UniformPrior { alpha0: 1.0 }),
-            Options {
-                survival_without_noise,
-                ..Options::improved()
-            },
-            Budget::Samples(1024),
-        );
-        let r = play_game(
-            &mut agent,
+        let options = Options {
+            survival_without_noise,
+            ..Options::improved()
+        };
+        three_pipes(
+            options,
             &Preset::Thrust.rules(),
-            limits,
+            1024,
             639_582_969_967_738_371,
-            |_, _, _| {},
-        );
-        (r.score, r.crash)
+        )
     };
     assert_eq!(play(true), (3, None));
     assert_eq!(play(false), (0, Some(flappy::Crash::PipeTop)));
