@@ -250,11 +250,13 @@ impl SurvivalGrid {
         // Flaps that add stack, so the bird may rise at any speed; a velocity below the grid
         // is judged as its edge row's slower rise, which can stop where the faster one cannot.
         // So the rows reach the fastest rise that gravity stops within the grid's heights:
-        // any faster one leaves them, as its edge row does.
+        // any faster one leaves them, as its edge row does (and no faster than the heights in
+        // one frame, which leaves them at once whatever the gravity a client's positions fit).
         let fastest_rise = if dynamics.flap_sets || dynamics.gravity <= 0.0 {
             one_flap
         } else {
-            one_flap.min(-(2.0 * dynamics.gravity * (y_max - y_min)).sqrt())
+            let heights = y_max - y_min;
+            one_flap.min(-(2.0 * dynamics.gravity * heights).sqrt().min(heights))
         };
         let v_min = fastest_rise - V_PAD;
         let v_max = dynamics.max_fall.max(v_min) + V_PAD;
