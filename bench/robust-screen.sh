@@ -5,6 +5,8 @@
 # CAP pipes; one JSON per file, resumable. Cheaper than the table (5 games at cap 200 took
 # 3-10 minutes a file here, one core each), it finds physics worth a full row.
 # Usage: bash bench/robust-screen.sh [PBBOT_BINARY]
+# KINDS=variants draws the general-physics issue's classes too (the flap's kind, the ceiling,
+# the frame rate; see random_physics.py) into results/robust/variant-screen-SEED/ instead.
 # Environment: SEED (1), COUNT (12), GAMES (5), CAP (200), SAMPLES (1024); WORKERS=n
 # WORKER=i split the files across processes (one core each); FLAGS="..." adds planner flags to
 # every game and TAG=name writes that screen's results to results/robust/screen-SEED/TAG/
@@ -17,21 +19,27 @@ bin=${1:-target/release/pbbot}
 seed=${SEED:-1}
 samples=${SAMPLES:-1024}
 cap=${CAP:-200}
-out=results/robust/screen-$seed
+kinds=${KINDS:-physics}
+case $kinds in
+  physics) out=results/robust/screen-$seed prefix=random ;;
+  variants) out=results/robust/variant-screen-$seed prefix=variant ;;
+  *) echo "robust-screen.sh: KINDS must be physics or variants, not \`$kinds\`" >&2; exit 2 ;;
+esac
 read -r -a flags <<< "${FLAGS:-}"
 results=$out${TAG:+/$TAG}
 mkdir -p "$out" "$results"
-python3 bench/random_physics.py --seed "$seed" --count "${COUNT:-12}" --out "$out" >/dev/null
+python3 bench/random_physics.py --seed "$seed" --count "${COUNT:-12}" --kinds "$kinds" \
+  --out "$out" >/dev/null
 # The room each world leaves a perfect player (`pbbot room`): `none` marks a world no one can
 # pass, whose losses say nothing about the bot.
-for physics in "$out"/random-*.toml; do
+for physics in "$out"/$prefix-*.toml; do
   room=${physics%.toml}.room.json
   if [ ! -s "$room" ]; then
     "$bin" room --physics "$physics" --json > "$room.tmp" && mv "$room.tmp" "$room"
   fi
 done
 i=0
-for physics in "$out"/random-*.toml; do
+for physics in "$out"/$prefix-*.toml; do
   if ((i % ${WORKERS:-1} == ${WORKER:-0})); then
     file=$results/$(basename "$physics" .toml)-n$samples-cap$cap.json
     if [ ! -s "$file" ]; then

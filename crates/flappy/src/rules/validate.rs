@@ -180,19 +180,26 @@ impl Rules {
             ));
         }
         // The bird must be able to climb from the lowest gap to the highest one between two
-        // pipes: flapping every frame rises |flap_velocity| (a path: its first move) px per
-        // frame (a thrust at least that).
+        // pipes: flapping every frame rises |flap_velocity| px per frame (a thrust at least
+        // that). A path restarts at each flap, so its fastest climb is flapping every j
+        // frames, for the j ≤ its length whose first j moves rise most per frame (a path that
+        // starts gently climbs faster left to run than cut short); waiting past its end only
+        // adds a fall.
         let frames_between = (self.pipe_spacing - self.pipe_width) / self.pipe_speed;
-        let (per_frame, field) = match self.flap_mode {
-            FlapMode::Path => (-self.flap_path[0], "flap_path"),
-            _ => (-self.flap_velocity, "flap_velocity"),
+        let (per_frame, field, how) = match self.flap_mode {
+            FlapMode::Path => (
+                fastest_path_climb(&self.flap_path),
+                "flap_path",
+                "as often as it can",
+            ),
+            _ => (-self.flap_velocity, "flap_velocity", "every frame"),
         };
         let climb = per_frame * frames_between;
         if climb < self.gap_top_max - self.gap_top_min {
             return Err(invalid(
                 field,
                 format!(
-                    "a bird flapping every frame climbs only {climb:.1} px between pipes, less than the gap range {}",
+                    "a bird flapping {how} climbs only {climb:.1} px between pipes, less than the gap range {}",
                     self.gap_top_max - self.gap_top_min
                 ),
             ));
@@ -231,6 +238,18 @@ impl Rules {
     }
 }
 
+/// The fastest a bird can climb with a path flap, px per frame: flapping every `j` frames
+/// repeats the path's first `j` moves, so the best `j` rises `max_j −(p_0 + … + p_{j−1}) / j`.
+fn fastest_path_climb(path: &[f64]) -> f64 {
+    let mut rise = 0.0;
+    let mut fastest = f64::NEG_INFINITY;
+    for (j, step) in path.iter().enumerate() {
+        rise -= step;
+        fastest = fastest.max(rise / (j + 1) as f64);
+    }
+    fastest
+}
+
 /// A number as an error shows it: as written where it is short, in scientific notation where
 /// it is far from 1 (a 1e308 in a physics file or a flag is 309 digits as `{}` prints it, and
 /// a 1e-300 is 301).
@@ -247,6 +266,30 @@ pub fn shown_number(x: f64) -> String {
 mod tests {
     use super::*;
     use crate::Preset;
+
+    #[test]
+    fn a_path_climbs_fastest_when_flapped_at_its_best_rate() {
+        // A gentle start: flapping every frame repeats the 1 px move, every third frame the
+        // first three moves, 9 px in 3 frames.
+        assert_eq!(fastest_path_climb(&[-1.0, -3.0, -5.0, -2.0]), 3.0);
+        assert_eq!(
+            fastest_path_climb(&[-5.5, -8.5, -10.0, -10.0, -8.5, -5.5]),
+            8.5
+        );
+        assert_eq!(fastest_path_climb(&[-4.0, 1.0]), 4.0);
+        // A 60 fps path that starts at 0.46 px a frame climbs 34 px flapped every frame, but
+        // is a playable world flapped at its best rate.
+        let moves = [-0.46, -1.36, -2.21, -2.97, -3.62, -4.13, -4.48, -4.66];
+        let rules = Rules {
+            flap_mode: crate::FlapMode::Path,
+            flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
+            pipe_speed: 1.24,
+            ..Preset::Dqn.rules()
+        };
+        if let Err(error) = rules.validate() {
+            panic!("refused: {error}");
+        }
+    }
 
     #[test]
     fn the_wait_for_a_pipe_is_its_distance_over_the_speed() {
