@@ -94,8 +94,9 @@ def toml_value(value) -> str:
     return str(value)
 
 
-def toml_text(seed: int, index: int, fields: dict) -> str:
-    lines = [f"# Drawn by bench/random_physics.py --seed {seed} (file {index}): not hand-picked."]
+def toml_text(seed: int, index: int, fields: dict, kinds: str) -> str:
+    flags = f"--seed {seed}" + (" --kinds variants" if kinds == "variants" else "")
+    lines = [f"# Drawn by bench/random_physics.py {flags} (file {index}): not hand-picked."]
     lines += [f"{name} = {toml_value(value)}" for name, value in fields.items()]
     return "\n".join(lines) + "\n"
 
@@ -114,7 +115,7 @@ def main() -> None:
     drawn, prefix = (draw, "random") if args.kinds == "physics" else (draw_variant, "variant")
     for index in range(args.count):
         path = args.out / f"{prefix}-{args.seed}-{index}.toml"
-        text = toml_text(args.seed, index, drawn(rng))
+        text = toml_text(args.seed, index, drawn(rng), args.kinds)
         tmp = path.with_suffix(".toml.tmp")
         tmp.write_text(text)
         tmp.replace(path)

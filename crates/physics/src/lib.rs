@@ -41,3 +41,6 @@ pub(crate) const SET_AGREEMENT: f64 = 0.1;
 pub const MAX_PATH: usize = 32;
 /// Flaps seen at a frame offset before that offset can join a path (two per held-out fold).
 pub(crate) const MIN_PATH_SAMPLES: usize = 4;
+/// Frames after a frame that gravity explains in which a path may show again and go on (see
+/// the observer's path length).
+pub(crate) const PATH_BRIDGE: usize = 3;

@@ -1,7 +1,7 @@
 //! The observer: fits the [`FittedModel`] online from observations and the bot's actions.
 
 use crate::model::{ActionEffect, Ceiling, EffectKind, Estimate, FittedModel, default_model};
-use crate::{HISTORY, MAX_PATH, MIN_FLAPS, MIN_IDLE, MIN_PATH_SAMPLES, SET_AGREEMENT};
+use crate::{HISTORY, MAX_PATH, MIN_FLAPS, MIN_IDLE, MIN_PATH_SAMPLES, PATH_BRIDGE, SET_AGREEMENT};
 use flappy::Observation;
 use std::collections::VecDeque;
 
@@ -515,6 +515,10 @@ struct PathFit {
     gravity_ss: f64,
     /// The smallest absolute error of gravity on one move (∞ for none).
     closest_gravity: f64,
+    /// Gravity's mean error on these moves, in standard errors of that mean (∞ where a
+    /// noiseless world's moves all miss alike, 0 where they all fit): how surely gravity
+    /// misses them the same way, as a path's own law would make it.
+    gravity_bias: f64,
     /// How many.
     n: usize,
 }
@@ -535,12 +539,19 @@ impl Observer {
         }
         let fold_mean = |f: usize| fold_sum[f] / fold_n[f].max(1) as f64;
         let (mut path_ss, mut gravity_ss, mut closest_gravity) = (0.0, 0.0, f64::INFINITY);
+        let miss = |t: &Transition| t.u - (t.u_prev + g).min(cap);
         for (i, t) in at().enumerate() {
             path_ss += (t.u - fold_mean(1 - i % 2)).powi(2);
-            let miss = t.u - (t.u_prev + g).min(cap);
-            gravity_ss += miss * miss;
-            closest_gravity = closest_gravity.min(miss.abs());
+            gravity_ss += miss(t).powi(2);
+            closest_gravity = closest_gravity.min(miss(t).abs());
         }
+        let gravity_bias = Estimate::from_samples(at().map(miss)).map_or(0.0, |m| {
+            if m.mean.abs() < 1e-9 {
+                0.0
+            } else {
+                m.mean.abs() * (m.n as f64).sqrt() / m.std
+            }
+        });
         let e = Estimate::from_samples(at().map(|t| t.u));
         PathFit {
             mean: e.map_or(0.0, |e| e.mean),
@@ -548,6 +559,7 @@ impl Observer {
             path_ss,
             gravity_ss,
             closest_gravity,
+            gravity_bias,
             n,
         }
     }
@@ -557,9 +569,19 @@ impl Observer {
     /// gravity `g` (noise sd `g_std`); and whether its end was decided. A frame that too few
     /// flaps reached for a held-out test joins the path (undecided) only if gravity misses
     /// every move seen there by far more than its noise: a bot learning a path must not
-    /// imagine gravity where it has not seen it act.
+    /// imagine gravity where it has not seen it act. Past the path's first move, a frame
+    /// gravity explains ends the path only if none of the [`PATH_BRIDGE`] frames after it is
+    /// surely the path's again: a smooth rise slows down by about gravity's pull for a frame
+    /// or two on its way to the top, and a path cut there hands the rest of the rise to
+    /// gravity, whose fit those moves then bend.
     fn path_length(&self, g: f64, g_std: f64, cap: f64) -> (usize, bool) {
-        for k in 1..MAX_PATH {
+        // "Clearly": half the squared error, and more than rounding (a deterministic world
+        // fits both laws exactly).
+        let path_is_clearly_better = |f: &PathFit| {
+            f.n >= MIN_PATH_SAMPLES && f.path_ss < 0.5 * f.gravity_ss - 1e-9 * f.n as f64
+        };
+        let mut k = 1;
+        while k < MAX_PATH {
             let f = self.path_fit(k, g, cap);
             if f.n < MIN_PATH_SAMPLES {
                 let far = 4.0 * g_std + 0.25;
@@ -567,14 +589,27 @@ impl Observer {
                 if !unexplained {
                     return (k, false);
                 }
-                continue;
+            } else if !path_is_clearly_better(&f) {
+                // Only a path already under way is bridged (so a flap that sets or adds is
+                // never made a path this way), and only to a frame that gravity misses the
+                // same way on many flaps: one lucky frame in a noisy world is not a path.
+                let bridge = if k >= 2 {
+                    k + 1..(k + 1 + PATH_BRIDGE).min(MAX_PATH)
+                } else {
+                    0..0
+                };
+                let resumes = bridge.into_iter().find(|&j| {
+                    let f = self.path_fit(j, g, cap);
+                    path_is_clearly_better(&f)
+                        && f.n >= 2 * MIN_PATH_SAMPLES
+                        && f.gravity_bias > 4.0
+                });
+                match resumes {
+                    Some(j) => k = j,
+                    None => return (k, true),
+                }
             }
-            // "Clearly": half the squared error, and more than rounding (a deterministic
-            // world fits both laws exactly).
-            let tolerance = 1e-9 * f.n as f64;
-            if f.path_ss >= 0.5 * f.gravity_ss - tolerance {
-                return (k, true);
-            }
+            k += 1;
         }
         (MAX_PATH, true)
     }

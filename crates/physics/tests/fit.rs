@@ -287,6 +287,49 @@ fn a_noisy_path_is_still_a_path_and_noisy_impulses_are_not() {
 }
 
 #[test]
+fn a_smooth_path_is_not_cut_where_its_rise_slows_by_about_gravity() {
+    // Drawn by bench/random_physics.py --seed 5 --kinds variants (file 2): a 60 fps path of 16
+    // moves, a smooth bump, with a flap sd of 0.15 on each. Its moves 8-10 change by 0.00,
+    // 0.18 and 0.35 px a frame, about gravity's 0.205, and the fit used to end the path there:
+    // the last six moves of the rise (14.7 px) then counted as gravity, which came out 0.30
+    // with an sd of 0.25 in a world without gravity noise, and three of five games hit an
+    // upper pipe.
+    let moves = [-0.46, -1.36, -2.21, -2.97, -3.62, -4.13, -4.48, -4.66];
+    let rules = Rules {
+        gravity: 0.205,
+        max_fall_velocity: 6.295,
+        pipe_speed: 1.24,
+        pipe_gap: 130.0,
+        flap_noise_std: 0.15,
+        flap_mode: flappy::FlapMode::Path,
+        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
+        ..Preset::Dqn.rules()
+    };
+    for seed in 0..4 {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        // A bird that flaps every 6-25 frames (the planner flapped every 7 on average there), so
+        // the frames late in the path are seen less often than its first ones.
+        let mut wait = 0;
+        let m = observe_with(rules.clone(), 3000, seed, |_| {
+            if wait == 0 {
+                wait = rng.random_range(5..25);
+                Action::Flap
+            } else {
+                wait -= 1;
+                Action::Idle
+            }
+        })
+        .model()
+        .clone();
+        assert_eq!(m.flap.kind, EffectKind::Path, "{m}");
+        // The 16 moves, then the first frame of the fall from rest.
+        assert_eq!(m.flap.path.len(), 17, "seed {seed}: {m}");
+        close("gravity", m.idle.gamma.mean, 0.205, 1e-6);
+        assert!(m.idle.gamma.std < 1e-6, "seed {seed}: {m}");
+    }
+}
+
+#[test]
 fn a_thrust_is_fitted_as_adding() {
     let m = observe_hovering(Preset::Thrust.rules(), 2000, 11)
         .model()
