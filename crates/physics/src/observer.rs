@@ -542,8 +542,9 @@ impl Observer {
         let miss = |t: &Transition| t.u - (t.u_prev + g).min(cap);
         for (i, t) in at().enumerate() {
             path_ss += (t.u - fold_mean(1 - i % 2)).powi(2);
-            gravity_ss += miss(t).powi(2);
-            closest_gravity = closest_gravity.min(miss(t).abs());
+            let m = miss(t);
+            gravity_ss += m * m;
+            closest_gravity = closest_gravity.min(m.abs());
         }
         let gravity_bias = Estimate::from_samples(at().map(miss)).map_or(0.0, |m| {
             if m.mean.abs() < 1e-9 {
@@ -593,17 +594,16 @@ impl Observer {
                 // Only a path already under way is bridged (so a flap that sets or adds is
                 // never made a path this way), and only to a frame that gravity misses the
                 // same way on many flaps: one lucky frame in a noisy world is not a path.
-                let bridge = if k >= 2 {
-                    k + 1..(k + 1 + PATH_BRIDGE).min(MAX_PATH)
+                let resumes = if k >= 2 {
+                    (k + 1..(k + 1 + PATH_BRIDGE).min(MAX_PATH)).find(|&j| {
+                        let f = self.path_fit(j, g, cap);
+                        path_is_clearly_better(&f)
+                            && f.n >= 2 * MIN_PATH_SAMPLES
+                            && f.gravity_bias > 4.0
+                    })
                 } else {
-                    0..0
+                    None
                 };
-                let resumes = bridge.into_iter().find(|&j| {
-                    let f = self.path_fit(j, g, cap);
-                    path_is_clearly_better(&f)
-                        && f.n >= 2 * MIN_PATH_SAMPLES
-                        && f.gravity_bias > 4.0
-                });
                 match resumes {
                     Some(j) => k = j,
                     None => return (k, true),
