@@ -116,6 +116,13 @@ pub struct ActionEffect {
     pub residual_path: f64,
     /// See `residual_path`.
     pub residual_gravity_in_path: f64,
+    /// Too few flaps were seen to go on past the path's last move to tell where it ends (a
+    /// bot that flaps again before a path ends never sees its end). The bird may keep the
+    /// last move or the path may stop there: gravity then acts from a velocity in between,
+    /// which plans draw (the mean: half the last move). Gravity acting on the last move
+    /// alone would imagine a fast path's rise going on for many frames, under which no plan
+    /// that lets the path run survives, so the bot would never see where it ends.
+    pub path_end_open: bool,
 }
 
 /// Everything the planner needs to imagine the future, all inferred from observations.
@@ -181,8 +188,14 @@ impl FittedModel {
             };
         }
         let j = since_flap.map_or(usize::MAX, |s| s.saturating_add(1));
-        if self.flap.kind == EffectKind::Path && j < path.len() {
-            return path[j];
+        let mut v = v;
+        if self.flap.kind == EffectKind::Path {
+            if j < path.len() {
+                return path[j];
+            }
+            if j == path.len() && self.flap.path_end_open {
+                v *= 0.5;
+            }
         }
         let v = match self.idle.kind {
             EffectKind::Set => self.idle.gamma.mean,
@@ -226,9 +239,14 @@ impl fmt::Display for FittedModel {
             let moves: Vec<String> = self.flap.path.iter().map(|p| format!("{p:.2}")).collect();
             writeln!(
                 f,
-                "flap path              {} frames: [{}]   [held-out sd on frames 1..{} after a flap: path {:.3}, gravity {:.3}]",
+                "flap path              {} frames: [{}]{}   [held-out sd on frames 1..{} after a flap: path {:.3}, gravity {:.3}]",
                 self.flap.path.len(),
                 moves.join(", "),
+                if self.flap.path_end_open {
+                    ", its end not yet seen"
+                } else {
+                    ""
+                },
                 self.flap.path.len() - 1,
                 self.flap.residual_path,
                 self.flap.residual_gravity_in_path
@@ -295,6 +313,7 @@ pub(crate) fn default_model() -> FittedModel {
             path: Vec::new(),
             residual_path: f64::NAN,
             residual_gravity_in_path: f64::NAN,
+            path_end_open: false,
         },
         flap: ActionEffect {
             // Until flaps are measured, assume they accumulate: of the kinds, the one under
@@ -307,6 +326,7 @@ pub(crate) fn default_model() -> FittedModel {
             path: Vec::new(),
             residual_path: f64::NAN,
             residual_gravity_in_path: f64::NAN,
+            path_end_open: false,
         },
         max_fall: None,
         fastest_fall: 0.0,

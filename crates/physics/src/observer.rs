@@ -292,6 +292,7 @@ impl Observer {
         // to them), then, once the path's end is decided, from every move past it.
         let idle = || self.transitions.iter().filter(|t| t.action == 0);
         let mut path_len = 1;
+        let mut path_decided = false;
         let mut gravity = None;
         let mut cap = f64::INFINITY;
         for round in 0..2 {
@@ -333,9 +334,8 @@ impl Observer {
                 Some(_) if g.std > 0.0 => g.std.min(robust_spread(&increments)),
                 _ => g.std,
             };
-            let decided;
-            (path_len, decided) = self.path_length(g.mean, spread, cap);
-            if measured.is_none() || !decided {
+            (path_len, path_decided) = self.path_length(g.mean, spread, cap);
+            if measured.is_none() || !path_decided {
                 // Too few flaps to tell where a path ends: the moves past it may be part of it.
                 break;
             }
@@ -388,6 +388,7 @@ impl Observer {
                     path: Vec::new(),
                     residual_path: f64::NAN,
                     residual_gravity_in_path: f64::NAN,
+                    path_end_open: false,
                 };
                 if kind == EffectKind::Path {
                     let g = m.idle.gamma.mean;
@@ -407,6 +408,7 @@ impl Observer {
                     m.flap.path = moves;
                     m.flap.residual_path = (path_ss / n.max(1) as f64).sqrt();
                     m.flap.residual_gravity_in_path = (gravity_ss / n.max(1) as f64).sqrt();
+                    m.flap.path_end_open = !path_decided;
                 }
             }
             (None, Some(seen)) => {

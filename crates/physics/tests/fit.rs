@@ -330,6 +330,40 @@ fn a_smooth_path_is_not_cut_where_its_rise_slows_by_about_gravity() {
 }
 
 #[test]
+fn a_path_cut_short_by_every_flap_leaves_its_end_open() {
+    // A bird that flaps again on every path's third frame never sees the moves after it:
+    // its fit must not claim gravity takes over there. Once it lets paths run, it sees
+    // where the path ends and the end is decided.
+    let rules = Preset::PathFlap.rules();
+    let mut frame = 0;
+    // (The bird rises all the way and the top of the screen kills it: the game restarts.)
+    let cut = observe_with(rules.clone(), 120, 3, |_| {
+        frame += 1;
+        if frame % 3 == 1 {
+            Action::Flap
+        } else {
+            Action::Idle
+        }
+    });
+    let m = cut.model();
+    assert_eq!(m.flap.kind, EffectKind::Path, "{m}");
+    assert!(m.flap.path_end_open, "{m}");
+    assert_eq!(m.flap.path.len(), 3, "{m}");
+    // Past the moves seen, the model's mean takes half the last move before gravity.
+    let last = m.flap.path[2];
+    let g = m.idle.gamma.mean;
+    close(
+        "velocity past the path",
+        m.next_velocity(last, Some(2), 0),
+        0.5 * last + g,
+        1e-9,
+    );
+    assert!(format!("{m}").contains("its end not yet seen"), "{m}");
+    let run = observe_hovering(rules, 3000, 8);
+    assert!(!run.model().flap.path_end_open, "{}", run.model());
+}
+
+#[test]
 fn a_thrust_is_fitted_as_adding() {
     let m = observe_hovering(Preset::Thrust.rules(), 2000, 11)
         .model()

@@ -101,6 +101,9 @@ pub struct FlappySim {
     path: Vec<f64>,
     /// Where the current real path stands ([`BirdState::path_next`] at the start).
     path_next: usize,
+    /// Where the path ends is not yet known ([`physics::ActionEffect::path_end_open`]): each
+    /// rollout draws the velocity gravity starts from, between the path's last move and 0.
+    end_open: bool,
     ceiling_clamp: bool,
     /// No path flap and no impulse noise: a step is a select between two velocities.
     exact_impulses: bool,
@@ -680,6 +683,19 @@ impl FlappySim {
                     Viability::new(&land, dynamics, &margins[..flapped_len], below)
                 })
                 .flatten();
+        let end_open = model.flap.kind == EffectKind::Path && model.flap.path_end_open;
+        let mut path_next = observer
+            .frames_since_flap()
+            .map_or(usize::MAX, |s| s.saturating_add(1));
+        // A bird still rising past the moves its path is known for may still be in the path,
+        // whose end is open: its rollouts draw where it ends, as after a flap.
+        if end_open
+            && path_next != usize::MAX
+            && path_next > model.flap.path.len()
+            && velocity < 0.0
+        {
+            path_next = model.flap.path.len();
+        }
         FlappySim {
             y0: obs.bird.y,
             v0: velocity,
@@ -705,9 +721,8 @@ impl FlappySim {
                 EffectKind::Path => model.flap.path.clone(),
                 _ => Vec::new(),
             },
-            path_next: observer
-                .frames_since_flap()
-                .map_or(usize::MAX, |s| s.saturating_add(1)),
+            path_next,
+            end_open,
             ceiling_clamp: model.ceiling == physics::Ceiling::Clamp,
             aims,
             steers: steering && viable.is_some(),
@@ -805,6 +820,12 @@ impl FlappySim {
         self.margins[frames.min(self.flapped_len - 1)]
     }
 
+    /// The next idle frame is the first past a path whose continuation was never seen.
+    #[inline(always)]
+    fn enters_open_end(&self, s: &BirdState) -> bool {
+        self.end_open && s.path_next == self.path.len()
+    }
+
     #[cold]
     fn imagine_gap(&self, key: u64, slot: i64) -> f64 {
         let m = self.gap_support.len() as u64;
@@ -843,6 +864,7 @@ impl Simulator for FlappySim {
         let (lo, hi) = aims[t.min(aims.len() - 1)];
         let fall = match self.path.get(s.path_next) {
             Some(&mv) => mv,
+            None if self.enters_open_end(s) => at_most(0.5 * s.v + self.idle_mean, self.max_fall),
             None => at_most(s.v + self.idle_mean, self.max_fall),
         };
         // Never flap above `lo` (one rise below the gap's top): a bird that would cross both
@@ -877,6 +899,11 @@ impl Simulator for FlappySim {
                 s.v = gaussian(rng, self.path[s.path_next], self.flap_std);
                 s.path_next += 1;
             } else {
+                if self.enters_open_end(s) {
+                    // Where the path ends is unknown: from its last move kept to a stop.
+                    s.v *= uniform(rng);
+                    s.path_next += 1;
+                }
                 s.v = at_most(
                     s.v + gaussian(rng, self.idle_mean, self.idle_std),
                     self.max_fall,

@@ -807,6 +807,47 @@ fn the_improved_planner_passes_100_pipes_in_every_variant_world() {
 }
 
 #[test]
+fn a_path_whose_end_was_never_seen_does_not_carry_the_bird_out_of_the_screen() {
+    // Drawn by bench/random_physics.py --seed 5 --kinds variants (file 8): a six-frame path
+    // rising 66 px. A bird that flaps on the path's third frame sees only its first moves;
+    // taking gravity to act on the last one seen (-16.4 px a frame) imagined a rise of ~140 px
+    // after any idle frame, no plan survived, and the fallback flapped on until the bird left
+    // the screen: four of five games ended at frame 42. With the path's end open, plans let it
+    // run and the bird sees where it ends.
+    let rules = Rules {
+        gravity: 1.36,
+        max_fall_velocity: 12.53,
+        pipe_speed: 4.79,
+        pipe_gap: 137.0,
+        gravity_noise_std: 0.1,
+        flap_mode: flappy::FlapMode::Path,
+        flap_path: vec![-4.4, -12.03, -16.43, -16.43, -12.03, -4.4],
+        ceiling: flappy::Ceiling::None,
+        ..Preset::Dqn.rules()
+    };
+    let limits = Limits {
+        max_score: Some(3),
+        max_frames: None,
+    };
+    for seed in [
+        12035550249420947055,
+        17393240832000593394,
+        1608702970740390539,
+    ] {
+        let mut agent = PbAgent::new(
+            "pb-uniform",
+            Box::new(UniformPrior { alpha0: 1.0 }),
+            Options::improved(),
+            Budget::Samples(1024),
+        );
+        let r = play_game(&mut agent, &rules, limits, seed, |_, _, _| {});
+        let model = agent.observer().model();
+        assert_eq!((r.score, r.crash), (3, None), "seed {seed}: {model}");
+        assert_eq!(model.flap.path.len(), 7, "the whole path is seen: {model}");
+    }
+}
+
+#[test]
 fn a_strong_flap_seen_once_does_not_throw_the_bird_over_the_first_gap() {
     // Drawn by bench/random_physics.py --seed 4 (file 11), a world with 20 px of room
     // (`pbbot room`): a flap that sets -10.69 under gravity 0.68 rises 84 px, and the first
