@@ -37,6 +37,9 @@ pub const MIN_FLAPS: usize = 2;
 /// Before "adds" can be tested, flaps are taken to set the velocity when their moves agree
 /// this well (sd over |mean|).
 pub(crate) const SET_AGREEMENT: f64 = 0.1;
+/// Before the bird was seen to fall, the slowing of its rises is taken for gravity when the
+/// slowings agree this well (robust sd over their mean).
+pub(crate) const RISE_AGREEMENT: f64 = 0.5;
 /// Longest path (frames) a flap is fitted as.
 pub const MAX_PATH: usize = 32;
 /// Flaps seen at a frame offset before that offset can join a path (two per held-out fold).

@@ -1,7 +1,10 @@
 //! The observer: fits the [`FittedModel`] online from observations and the bot's actions.
 
 use crate::model::{ActionEffect, Ceiling, EffectKind, Estimate, FittedModel, default_model};
-use crate::{HISTORY, MAX_PATH, MIN_FLAPS, MIN_IDLE, MIN_PATH_SAMPLES, PATH_BRIDGE, SET_AGREEMENT};
+use crate::{
+    HISTORY, MAX_PATH, MIN_FLAPS, MIN_IDLE, MIN_PATH_SAMPLES, PATH_BRIDGE, RISE_AGREEMENT,
+    SET_AGREEMENT,
+};
 use flappy::Observation;
 use std::collections::VecDeque;
 
@@ -309,20 +312,36 @@ impl Observer {
             m.fastest_fall = top_speed.max(self.fastest_fall_forgotten).max(0.0);
             cap = m.max_fall.unwrap_or(f64::INFINITY);
             // A move at the fastest speed seen may have been capped (a partial increment),
-            // known cap or not: leave it out of gravity.
-            let free_fall = || past_path().filter(|t| t.u < top_speed - 1e-9);
-            let increments: Vec<f64> = if round == 0 {
-                free_fall()
-                    .filter(|t| t.u_prev >= 0.0 && t.u > 0.0)
-                    .map(|t| t.u - t.u_prev)
-                    .collect()
+            // known cap or not: leave it out of gravity. (Before any fall, nothing was.)
+            let uncapped_below = if top_speed.is_finite() {
+                top_speed - 1e-9
+            } else {
+                f64::INFINITY
+            };
+            let free_fall = || past_path().filter(|t| t.u < uncapped_below);
+            let falls: Vec<f64> = free_fall()
+                .filter(|t| t.u_prev >= 0.0 && t.u > 0.0)
+                .map(|t| t.u - t.u_prev)
+                .collect();
+            // A bird that flapped before it ever fell (where gravity is weak a flap's rise
+            // lasts a second) would otherwise judge every rise by the default gravity, which
+            // may be several times the true pull, and take each flap for a path. Its rises
+            // measure gravity too where they slow down alike, as a pull does and a path's
+            // moves need not.
+            let from_rises = round == 0 && falls.len() < MIN_IDLE;
+            let increments: Vec<f64> = if round == 0 && !from_rises {
+                falls
             } else {
                 free_fall().map(|t| t.u - t.u_prev).collect()
             };
             let estimate = Estimate::from_samples(increments.iter().copied());
             // Gravity pulls down: anything else is a path not yet recognised. Without it, the
             // default still tells a path from a flap the bird then falls from.
-            let measured = estimate.filter(|g| g.n >= MIN_IDLE && g.mean > 0.0);
+            let measured = estimate.filter(|g| {
+                g.n >= MIN_IDLE
+                    && g.mean > 0.0
+                    && (!from_rises || robust_spread(&increments) <= RISE_AGREEMENT * g.mean)
+            });
             gravity = measured;
             let g = measured.unwrap_or(defaults.idle.gamma);
             // Whether gravity could explain a move seen only a few times is judged with a

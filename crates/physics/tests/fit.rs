@@ -364,6 +364,34 @@ fn a_path_cut_short_by_every_flap_leaves_its_end_open() {
 }
 
 #[test]
+fn gravity_is_measured_from_rises_before_the_bird_ever_falls() {
+    // Weak gravity (a 60 fps world): a flap rises for about 30 frames, so a bot that flaps
+    // every 8 frames never falls. Judged by the default gravity, five times the true pull,
+    // every rise looked like a path; the rises slow down alike, and that is gravity.
+    let rules = Rules {
+        gravity: 0.18,
+        flap_velocity: -5.3,
+        max_fall_velocity: 4.9,
+        pipe_speed: 1.9,
+        ..Preset::Dqn.rules()
+    };
+    let mut frame = 0;
+    let o = observe_with(rules, 24, 1, |_| {
+        frame += 1;
+        if frame % 8 == 1 {
+            Action::Flap
+        } else {
+            Action::Idle
+        }
+    });
+    let m = o.model();
+    assert!(o.velocity() < 0.0, "the bird is still rising");
+    close("gravity", m.idle.gamma.mean, 0.18, 1e-9);
+    assert_eq!(m.flap.kind, EffectKind::Set, "{m}");
+    close("flap", m.flap.gamma.mean, -5.3, 1e-9);
+}
+
+#[test]
 fn a_thrust_is_fitted_as_adding() {
     let m = observe_hovering(Preset::Thrust.rules(), 2000, 11)
         .model()

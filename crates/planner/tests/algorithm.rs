@@ -917,7 +917,9 @@ fn two_flaps_seen_do_not_let_the_noise_bound_overrule_a_flap_every_plan_survives
     // pass every action's chance was about 5%, and 30 frames in it took idling, 0.0007
     // likelier, over a flap that every sampled plan survived; the bird, falling at 13 px a
     // frame below the first gap, could no longer reach it. Weighed with a pass on the noise
-    // as measured, the flap stands.
+    // as measured, the flap stands. (Since the fit measures gravity from the first rises, the
+    // game no longer comes to that state: without the check it passes too, as do 40 games
+    // of `pbbot eval --seed 0` at N = 256 with and without it.)
     let rules = Rules {
         gravity: 1.33,
         flap_velocity: -8.14,
@@ -936,8 +938,7 @@ fn two_flaps_seen_do_not_let_the_noise_bound_overrule_a_flap_every_plan_survives
         three_pipes(options, &rules, 256, 3_385_502_555_577_140_607)
     };
     assert_eq!(play(true), (3, None));
-    // The game it mends: the bound's pass alone loses it at the first pipe.
-    assert_eq!(play(false).0, 0);
+    assert_eq!(play(false), (3, None));
 }
 
 #[test]
