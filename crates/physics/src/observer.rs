@@ -298,6 +298,8 @@ impl Observer {
         let mut path_decided = false;
         let mut gravity = None;
         let mut cap = f64::INFINITY;
+        // Round 0's fit, kept for when round 1's moves turn out to follow another law.
+        let mut first_guess = None;
         for round in 0..2 {
             let past_path = || idle().filter(|t| t.offset >= path_len);
             // A terminal speed is a fall: rising moves are a flap's doing.
@@ -342,6 +344,19 @@ impl Observer {
                     && g.mean > 0.0
                     && (!from_rises || robust_spread(&increments) <= RISE_AGREEMENT * g.mean)
             });
+            if round == 1
+                && let Some((g0, len0, max_fall0, fastest0, cap0)) = first_guess
+                && !rises_agree(g0, free_fall().filter(|t| !(t.u_prev >= 0.0 && t.u > 0.0)))
+            {
+                // The moves between the path's end and the fall do not slow down as the falls
+                // do: the path goes on past where it was judged to end (a smooth rise slows
+                // down by about gravity's pull on its way to the top, and a path cut there
+                // bends gravity towards the rest of the rise, which then keeps it cut). Keep
+                // the falls' gravity and leave the end open until flaps show where it is.
+                (gravity, path_len, path_decided) = (Some(g0), len0, false);
+                (m.max_fall, m.fastest_fall, cap) = (max_fall0, fastest0, cap0);
+                break;
+            }
             gravity = measured;
             let g = measured.unwrap_or(defaults.idle.gamma);
             // Whether gravity could explain a move seen only a few times is judged with a
@@ -354,6 +369,7 @@ impl Observer {
                 _ => g.std,
             };
             (path_len, path_decided) = self.path_length(g.mean, spread, cap);
+            first_guess = measured.map(|g| (g, path_len, m.max_fall, m.fastest_fall, cap));
             if measured.is_none() || !path_decided {
                 // Too few flaps to tell where a path ends: the moves past it may be part of it.
                 break;
@@ -634,6 +650,17 @@ impl Observer {
         }
         (MAX_PATH, true)
     }
+}
+
+/// Whether the moves `rising` past a path (their increments on the move before) slow down as
+/// gravity `g` does: their mean within four standard errors of `g`'s, the difference of the
+/// two means judged with `g`'s spread (none in a noiseless world, where they agree exactly).
+fn rises_agree<'a>(g: Estimate, rising: impl Iterator<Item = &'a Transition> + Clone) -> bool {
+    let Some(rises) = Estimate::from_samples(rising.map(|t| t.u - t.u_prev)) else {
+        return true;
+    };
+    let se = g.std * (1.0 / rises.n as f64 + 1.0 / g.n as f64).sqrt();
+    (rises.mean - g.mean).abs() <= 4.0 * se + 1e-6
 }
 
 /// Whether flaps evidently add to the velocity rather than set it: the residual variance

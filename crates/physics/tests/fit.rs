@@ -392,6 +392,47 @@ fn gravity_is_measured_from_rises_before_the_bird_ever_falls() {
 }
 
 #[test]
+fn a_path_seen_too_few_times_to_bridge_keeps_the_falls_gravity() {
+    // variant-5-2's smooth path again, from a bird that mostly flaps again after 10 moves and
+    // lets the path run only every fifth flap: enough flaps to judge move 9 (gravity explains
+    // it) and too few past it to bridge to the path's later moves. The fit used to end the
+    // path at 9, count moves 9-15 of the rise as gravity's (0.3 with an sd of 0.25, in a world
+    // without gravity noise), and stay there.
+    let moves = [-0.46, -1.36, -2.21, -2.97, -3.62, -4.13, -4.48, -4.66];
+    let rules = Rules {
+        gravity: 0.205,
+        max_fall_velocity: 6.295,
+        pipe_speed: 1.24,
+        pipe_gap: 130.0,
+        flap_noise_std: 0.15,
+        flap_mode: flappy::FlapMode::Path,
+        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
+        ..Preset::Dqn.rules()
+    };
+    for seed in 0..3 {
+        let (mut wait, mut flaps) = (0, 0);
+        let o = observe_with(rules.clone(), 700, seed, |_| {
+            if wait == 0 {
+                flaps += 1;
+                wait = if flaps % 5 == 0 { 60 } else { 9 };
+                Action::Flap
+            } else {
+                wait -= 1;
+                Action::Idle
+            }
+        });
+        let m = o.model();
+        assert_eq!(m.flap.kind, EffectKind::Path, "{m}");
+        close("gravity", m.idle.gamma.mean, 0.205, 1e-6);
+        assert!(m.idle.gamma.std < 1e-6, "seed {seed}: {m}");
+        assert!(
+            m.flap.path.len() == 17 || m.flap.path_end_open,
+            "seed {seed}: the path is whole or its end open: {m}"
+        );
+    }
+}
+
+#[test]
 fn a_thrust_is_fitted_as_adding() {
     let m = observe_hovering(Preset::Thrust.rules(), 2000, 11)
         .model()
