@@ -9,6 +9,7 @@
 //!   the action *sets* the velocity (`u_t = γ`) or *adds* to it (`u_t = u_{t−1} + γ`), or
 //!   whether a flap is a stereotyped *path* of moves over its next k frames (`u = p_j`, no
 //!   gravity), chosen frame by frame after a flap by which law predicts held-out flaps better,
+//!   its end left open (plans draw it) until enough flaps went on past it,
 //! * what the top of the screen does: clamp the bird (DQN), let it fly above, or kill it;
 //!   until a bird was seen there it is assumed deadly ([`Ceiling::Unknown`]),
 //!

@@ -820,7 +820,7 @@ impl FlappySim {
         self.margins[frames.min(self.flapped_len - 1)]
     }
 
-    /// The next idle frame is the first past a path whose continuation was never seen.
+    /// The next idle frame is the first past the moves of a path whose end is open.
     #[inline(always)]
     fn enters_open_end(&self, s: &BirdState) -> bool {
         self.end_open && s.path_next == self.path.len()
