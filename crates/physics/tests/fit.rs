@@ -286,16 +286,12 @@ fn a_noisy_path_is_still_a_path_and_noisy_impulses_are_not() {
     }
 }
 
-#[test]
-fn a_smooth_path_is_not_cut_where_its_rise_slows_by_about_gravity() {
-    // Drawn by bench/random_physics.py --seed 5 --kinds variants (file 2): a 60 fps path of 16
-    // moves, a smooth bump, with a flap sd of 0.15 on each. Its moves 8-10 change by 0.00,
-    // 0.18 and 0.35 px a frame, about gravity's 0.205, and the fit used to end the path there:
-    // the last six moves of the rise (14.7 px) then counted as gravity, which came out 0.30
-    // with an sd of 0.25 in a world without gravity noise, and three of five games hit an
-    // upper pipe.
+/// `variant-5-2` (bench/random_physics.py --seed 5 --kinds variants, file 2): a 60 fps path of
+/// 16 moves rising 54 px as a smooth bump, a flap sd of 0.15 on each move, gravity 0.205
+/// without noise.
+fn smooth_path_world() -> Rules {
     let moves = [-0.46, -1.36, -2.21, -2.97, -3.62, -4.13, -4.48, -4.66];
-    let rules = Rules {
+    Rules {
         gravity: 0.205,
         max_fall_velocity: 6.295,
         pipe_speed: 1.24,
@@ -304,7 +300,18 @@ fn a_smooth_path_is_not_cut_where_its_rise_slows_by_about_gravity() {
         flap_mode: flappy::FlapMode::Path,
         flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
         ..Preset::Dqn.rules()
-    };
+    }
+}
+
+#[test]
+fn a_smooth_path_is_not_cut_where_its_rise_slows_by_about_gravity() {
+    // Drawn by bench/random_physics.py --seed 5 --kinds variants (file 2): a 60 fps path of 16
+    // moves, a smooth bump, with a flap sd of 0.15 on each. Its moves 8-10 change by 0.00,
+    // 0.18 and 0.35 px a frame, about gravity's 0.205, and the fit used to end the path there:
+    // the last six moves of the rise (14.7 px) then counted as gravity, which came out 0.30
+    // with an sd of 0.25 in a world without gravity noise, and three of five games hit an
+    // upper pipe.
+    let rules = smooth_path_world();
     for seed in 0..4 {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         // A bird that flaps every 6-25 frames (the planner flapped every 7 on average there), so
@@ -398,17 +405,7 @@ fn a_path_seen_too_few_times_to_bridge_keeps_the_falls_gravity() {
     // it) and too few past it to bridge to the path's later moves. The fit used to end the
     // path at 9, count moves 9-15 of the rise as gravity's (0.3 with an sd of 0.25, in a world
     // without gravity noise), and stay there.
-    let moves = [-0.46, -1.36, -2.21, -2.97, -3.62, -4.13, -4.48, -4.66];
-    let rules = Rules {
-        gravity: 0.205,
-        max_fall_velocity: 6.295,
-        pipe_speed: 1.24,
-        pipe_gap: 130.0,
-        flap_noise_std: 0.15,
-        flap_mode: flappy::FlapMode::Path,
-        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
-        ..Preset::Dqn.rules()
-    };
+    let rules = smooth_path_world();
     for seed in 0..3 {
         let (mut wait, mut flaps) = (0, 0);
         let o = observe_with(rules.clone(), 700, seed, |_| {
