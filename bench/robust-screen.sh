@@ -35,7 +35,8 @@ python3 bench/random_physics.py --seed "$seed" --count "${COUNT:-12}" --kinds "$
 for physics in "$out"/$prefix-*.toml; do
   room=${physics%.toml}.room.json
   if [ ! -s "$room" ]; then
-    "$bin" room --physics "$physics" --json > "$room.tmp" && mv "$room.tmp" "$room"
+    # Each worker its own temp file: workers started together may both compute a room.
+    "$bin" room --physics "$physics" --json > "$room.tmp.$$" && mv -f "$room.tmp.$$" "$room"
   fi
 done
 i=0
