@@ -609,41 +609,50 @@ impl Observer {
     /// every move seen there by far more than its noise: a bot learning a path must not
     /// imagine gravity where it has not seen it act. Past the path's first move, a frame
     /// gravity explains ends the path only if none of the [`PATH_BRIDGE`] frames after it is
-    /// surely the path's again: a smooth rise slows down by about gravity's pull for a frame
-    /// or two on its way to the top, and a path cut there hands the rest of the rise to
-    /// gravity, whose fit those moves then bend.
+    /// surely the path's again (many flaps there, or, where few flaps reached it, every
+    /// move seen far from gravity's): a smooth rise slows down by about gravity's pull for a
+    /// frame or two on its way to the top, and a path cut there hands the rest of the rise
+    /// to gravity, whose fit those moves then bend, or leaves its end open, and a bot that
+    /// rarely lets a path run would not learn the rest of it for many flaps.
     fn path_length(&self, g: f64, g_std: f64, cap: f64) -> (usize, bool) {
         // "Clearly": half the squared error, and more than rounding (a deterministic world
         // fits both laws exactly).
         let path_is_clearly_better = |f: &PathFit| {
             f.n >= MIN_PATH_SAMPLES && f.path_ss < 0.5 * f.gravity_ss - 1e-9 * f.n as f64
         };
+        // Gravity misses every move seen there by far more than its noise.
+        let far = 4.0 * g_std + 0.25;
+        let unexplained = |f: &PathFit| f.n > 0 && f.closest_gravity > far;
+        // Only a path already under way is bridged (so a flap that sets or adds is never
+        // made a path this way), and only to a frame that gravity misses the same way on
+        // many flaps (one lucky frame in a noisy world is not a path) or, where too few
+        // flaps reached it to test, misses by far on every one.
+        let resumes = |k: usize| {
+            (k >= 2)
+                .then(|| {
+                    (k + 1..(k + 1 + PATH_BRIDGE).min(MAX_PATH)).find(|&j| {
+                        let f = self.path_fit(j, g, cap);
+                        if f.n < 2 * MIN_PATH_SAMPLES {
+                            unexplained(&f)
+                        } else {
+                            path_is_clearly_better(&f) && f.gravity_bias > 4.0
+                        }
+                    })
+                })
+                .flatten()
+        };
         let mut k = 1;
         while k < MAX_PATH {
             let f = self.path_fit(k, g, cap);
-            if f.n < MIN_PATH_SAMPLES {
-                let far = 4.0 * g_std + 0.25;
-                let unexplained = f.n > 0 && f.closest_gravity > far;
-                if !unexplained {
-                    return (k, false);
-                }
-            } else if !path_is_clearly_better(&f) {
-                // Only a path already under way is bridged (so a flap that sets or adds is
-                // never made a path this way), and only to a frame that gravity misses the
-                // same way on many flaps: one lucky frame in a noisy world is not a path.
-                let resumes = if k >= 2 {
-                    (k + 1..(k + 1 + PATH_BRIDGE).min(MAX_PATH)).find(|&j| {
-                        let f = self.path_fit(j, g, cap);
-                        path_is_clearly_better(&f)
-                            && f.n >= 2 * MIN_PATH_SAMPLES
-                            && f.gravity_bias > 4.0
-                    })
-                } else {
-                    None
-                };
-                match resumes {
+            let ends = if f.n < MIN_PATH_SAMPLES {
+                (!unexplained(&f)).then_some(false)
+            } else {
+                (!path_is_clearly_better(&f)).then_some(true)
+            };
+            if let Some(decided) = ends {
+                match resumes(k) {
                     Some(j) => k = j,
-                    None => return (k, true),
+                    None => return (k, decided),
                 }
             }
             k += 1;

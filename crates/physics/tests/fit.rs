@@ -430,6 +430,52 @@ fn a_path_seen_too_few_times_to_bridge_keeps_the_falls_gravity() {
 }
 
 #[test]
+fn a_path_whose_top_looks_like_gravity_goes_on_where_a_few_flaps_saw_it_go_on() {
+    // Drawn by bench/random_physics.py --seed 6 --kinds variants (file 0): a 60 fps path of 12
+    // moves whose top is flat (-5.54 twice), so its 8th move slows by 0.38 px a frame, about
+    // gravity's 0.31. A bot that flaps again within 7 frames and lets a path run only now
+    // and then has seen the moves after it a few times, each far from what gravity would
+    // give; the fit used to end the path at the 7th move with its end open, and gravity on
+    // -5.5 imagined a 48 px rise past it where the path rises 16 px more: no plan that let
+    // a flap run survived.
+    let moves = [-0.73, -2.14, -3.4, -4.43, -5.16, -5.54];
+    let rules = Rules {
+        gravity: 0.3075,
+        max_fall_velocity: 5.455,
+        pipe_speed: 1.39,
+        pipe_gap: 90.0,
+        flap_noise_std: 0.15,
+        gravity_noise_std: 0.025,
+        flap_mode: flappy::FlapMode::Path,
+        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
+        ..Preset::Dqn.rules()
+    };
+    for seed in 0..3 {
+        let (mut wait, mut flaps) = (0, 0);
+        let o = observe_with(rules.clone(), 500, seed, |_| {
+            if wait == 0 {
+                flaps += 1;
+                wait = if flaps % 12 == 0 { 30 } else { 6 };
+                Action::Flap
+            } else {
+                wait -= 1;
+                Action::Idle
+            }
+        });
+        let m = o.model();
+        assert_eq!(m.flap.kind, EffectKind::Path, "seed {seed}: {m}");
+        assert!(
+            (12..=13).contains(&m.flap.path.len()),
+            "seed {seed}: the whole path: {m}"
+        );
+        for (j, want) in [(8, -4.43), (9, -3.4), (10, -2.14)] {
+            close(&format!("seed {seed}: move {j}"), m.flap.path[j], want, 0.3);
+        }
+        close("gravity", m.idle.gamma.mean, 0.3075, 0.02);
+    }
+}
+
+#[test]
 fn a_thrust_is_fitted_as_adding() {
     let m = observe_hovering(Preset::Thrust.rules(), 2000, 11)
         .model()
