@@ -552,6 +552,8 @@ struct PathFit {
     gravity_ss: f64,
     /// The smallest absolute error of gravity on one move (∞ for none).
     closest_gravity: f64,
+    /// Gravity's mean error on these moves (0 for none).
+    gravity_miss: f64,
     /// Gravity's mean error on these moves, in standard errors of that mean (∞ where a
     /// noiseless world's moves all miss alike, 0 where they all fit): how surely gravity
     /// misses them the same way, as a path's own law would make it.
@@ -583,7 +585,8 @@ impl Observer {
             gravity_ss += m * m;
             closest_gravity = closest_gravity.min(m.abs());
         }
-        let gravity_bias = Estimate::from_samples(at().map(miss)).map_or(0.0, |m| {
+        let misses = Estimate::from_samples(at().map(miss));
+        let gravity_bias = misses.map_or(0.0, |m| {
             if m.mean.abs() < 1e-9 {
                 0.0
             } else {
@@ -597,6 +600,7 @@ impl Observer {
             path_ss,
             gravity_ss,
             closest_gravity,
+            gravity_miss: misses.map_or(0.0, |m| m.mean),
             gravity_bias,
             n,
         }
@@ -609,8 +613,8 @@ impl Observer {
     /// every move seen there by far more than its noise: a bot learning a path must not
     /// imagine gravity where it has not seen it act. Past the path's first move, a frame
     /// gravity explains ends the path only if none of the [`PATH_BRIDGE`] frames after it is
-    /// surely the path's again (many flaps there, or, where few flaps reached it, every
-    /// move seen far from gravity's): a smooth rise slows down by about gravity's pull for a
+    /// surely the path's again (many flaps there, or, where few flaps reached it, its
+    /// moves far from gravity's on average): a smooth rise slows down by about gravity's pull for a
     /// frame or two on its way to the top, and a path cut there hands the rest of the rise
     /// to gravity, whose fit those moves then bend, or leaves its end open, and a bot that
     /// rarely lets a path run would not learn the rest of it for many flaps.
@@ -626,14 +630,16 @@ impl Observer {
         // Only a path already under way is bridged (so a flap that sets or adds is never
         // made a path this way), and only to a frame that gravity misses the same way on
         // many flaps (one lucky frame in a noisy world is not a path) or, where too few
-        // flaps reached it to test, misses by far on every one.
+        // flaps reached it to test, misses by far on average (not on every one: the more
+        // flaps a frame has seen, the likelier one of them came out near gravity's guess, and
+        // a path bridged on one flap would be cut again on the next few).
         let resumes = |k: usize| {
             (k >= 2)
                 .then(|| {
                     (k + 1..(k + 1 + PATH_BRIDGE).min(MAX_PATH)).find(|&j| {
                         let f = self.path_fit(j, g, cap);
                         if f.n < 2 * MIN_PATH_SAMPLES {
-                            unexplained(&f)
+                            f.n > 0 && f.gravity_miss.abs() > far
                         } else {
                             path_is_clearly_better(&f) && f.gravity_bias > 4.0
                         }

@@ -476,6 +476,47 @@ fn a_path_whose_top_looks_like_gravity_goes_on_where_a_few_flaps_saw_it_go_on() 
 }
 
 #[test]
+fn a_path_seen_to_go_on_by_a_few_flaps_stays_whole_as_more_come() {
+    // Drawn by bench/random_physics.py --seed 6 --kinds variants (file 1): a 60 fps path of 16
+    // moves, flat on top (-5.66 twice), a flap sd of 0.15 on each move and no gravity noise.
+    // Its moves 10-12 slow by 0.43, 0.62 and 0.78 px a frame, gravity by 0.31: the more
+    // flaps have run that far, the likelier one of them came out within 0.25 px of gravity's
+    // guess. A bridge that asked every move seen there to be far from it cut the path again
+    // at its 10th move, with its end open, once four to seven flaps had, and a bot that lets
+    // the path run now and then sees that many in its first few pipes.
+    let moves = [-0.56, -1.65, -2.68, -3.61, -4.39, -5.01, -5.44, -5.66];
+    let rules = Rules {
+        gravity: 0.31,
+        max_fall_velocity: 5.24,
+        pipe_speed: 1.805,
+        pipe_gap: 124.0,
+        flap_noise_std: 0.15,
+        flap_mode: flappy::FlapMode::Path,
+        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
+        ..Preset::Dqn.rules()
+    };
+    for seed in 0..6 {
+        let (mut wait, mut flaps) = (0, 0);
+        let o = observe_with(rules.clone(), 900, seed, |_| {
+            if wait == 0 {
+                flaps += 1;
+                wait = if flaps % 8 == 0 { 40 } else { 8 };
+                Action::Flap
+            } else {
+                wait -= 1;
+                Action::Idle
+            }
+        });
+        let m = o.model();
+        assert_eq!(m.flap.kind, EffectKind::Path, "seed {seed}: {m}");
+        assert!(
+            (16..=17).contains(&m.flap.path.len()),
+            "seed {seed}: the whole path: {m}"
+        );
+    }
+}
+
+#[test]
 fn a_thrust_is_fitted_as_adding() {
     let m = observe_hovering(Preset::Thrust.rules(), 2000, 11)
         .model()
