@@ -436,7 +436,7 @@ fn a_path_whose_top_looks_like_gravity_goes_on_where_a_few_flaps_saw_it_go_on() 
     // gravity's 0.31. A bot that flaps again within 7 frames and lets a path run only now
     // and then has seen the moves after it a few times, each far from what gravity would
     // give; the fit used to end the path at the 7th move with its end open, and gravity on
-    // -5.5 imagined a 48 px rise past it where the path rises 16 px more: no plan that let
+    // -5.5 imagined a 46 px rise past it where the path rises 16 px more: no plan that let
     // a flap run survived.
     let moves = [-0.73, -2.14, -3.4, -4.43, -5.16, -5.54];
     let rules = Rules {
