@@ -613,9 +613,9 @@ impl Observer {
     /// every move seen there by far more than its noise: a bot learning a path must not
     /// imagine gravity where it has not seen it act. Past the path's first move, a frame
     /// gravity explains ends the path only if none of the [`PATH_BRIDGE`] frames after it is
-    /// surely the path's again (many flaps there, or, where few flaps reached it, its
-    /// moves far from gravity's on average): a smooth rise slows down by about gravity's pull for a
-    /// frame or two on its way to the top, and a path cut there hands the rest of the rise
+    /// surely the path's again (many flaps there, or, where few flaps reached it, its moves
+    /// far from gravity's on average): a smooth rise slows down by about gravity's pull for
+    /// a frame or two on its way to the top, and a path cut there hands the rest of the rise
     /// to gravity, whose fit those moves then bend, or leaves its end open, and a bot that
     /// rarely lets a path run would not learn the rest of it for many flaps.
     fn path_length(&self, g: f64, g_std: f64, cap: f64) -> (usize, bool) {
