@@ -290,17 +290,51 @@ fn a_noisy_path_is_still_a_path_and_noisy_impulses_are_not() {
 /// 16 moves rising 54 px as a smooth bump, a flap sd of 0.15 on each move, gravity 0.205
 /// without noise.
 fn smooth_path_world() -> Rules {
-    let moves = [-0.46, -1.36, -2.21, -2.97, -3.62, -4.13, -4.48, -4.66];
+    bump_path(
+        &[-0.46, -1.36, -2.21, -2.97, -3.62, -4.13, -4.48, -4.66],
+        Rules {
+            gravity: 0.205,
+            max_fall_velocity: 6.295,
+            pipe_speed: 1.24,
+            pipe_gap: 130.0,
+            flap_noise_std: 0.15,
+            ..Preset::Dqn.rules()
+        },
+    )
+}
+
+/// `rules` with a flap that is a path rising by `rise` and falling back by the same moves
+/// reversed (the smooth bump bench/random_physics.py draws).
+fn bump_path(rise: &[f64], rules: Rules) -> Rules {
     Rules {
-        gravity: 0.205,
-        max_fall_velocity: 6.295,
-        pipe_speed: 1.24,
-        pipe_gap: 130.0,
-        flap_noise_std: 0.15,
         flap_mode: flappy::FlapMode::Path,
-        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
-        ..Preset::Dqn.rules()
+        flap_path: rise.iter().chain(rise.iter().rev()).copied().collect(),
+        ..rules
     }
+}
+
+/// `frames` of `rules` from a bird that flaps again `short` frames after each flap, except
+/// that every `every`-th flap it lets run for `long` frames: the path's late moves are seen
+/// on few flaps.
+fn observe_letting_some_run(
+    rules: Rules,
+    frames: usize,
+    seed: u64,
+    short: usize,
+    every: usize,
+    long: usize,
+) -> Observer {
+    let (mut wait, mut flaps) = (0, 0);
+    observe_with(rules, frames, seed, move |_| {
+        if wait == 0 {
+            flaps += 1;
+            wait = if flaps % every == 0 { long } else { short };
+            Action::Flap
+        } else {
+            wait -= 1;
+            Action::Idle
+        }
+    })
 }
 
 #[test]
@@ -407,17 +441,7 @@ fn a_path_seen_too_few_times_to_bridge_keeps_the_falls_gravity() {
     // without gravity noise), and stay there.
     let rules = smooth_path_world();
     for seed in 0..3 {
-        let (mut wait, mut flaps) = (0, 0);
-        let o = observe_with(rules.clone(), 700, seed, |_| {
-            if wait == 0 {
-                flaps += 1;
-                wait = if flaps % 5 == 0 { 60 } else { 9 };
-                Action::Flap
-            } else {
-                wait -= 1;
-                Action::Idle
-            }
-        });
+        let o = observe_letting_some_run(rules.clone(), 700, seed, 9, 5, 60);
         let m = o.model();
         assert_eq!(m.flap.kind, EffectKind::Path, "{m}");
         close("gravity", m.idle.gamma.mean, 0.205, 1e-6);
@@ -438,30 +462,20 @@ fn a_path_whose_top_looks_like_gravity_goes_on_where_a_few_flaps_saw_it_go_on() 
     // give; the fit used to end the path at the 7th move with its end open, and gravity on
     // -5.5 imagined a 46 px rise past it where the path rises 16 px more: no plan that let
     // a flap run survived.
-    let moves = [-0.73, -2.14, -3.4, -4.43, -5.16, -5.54];
-    let rules = Rules {
-        gravity: 0.3075,
-        max_fall_velocity: 5.455,
-        pipe_speed: 1.39,
-        pipe_gap: 90.0,
-        flap_noise_std: 0.15,
-        gravity_noise_std: 0.025,
-        flap_mode: flappy::FlapMode::Path,
-        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
-        ..Preset::Dqn.rules()
-    };
+    let rules = bump_path(
+        &[-0.73, -2.14, -3.4, -4.43, -5.16, -5.54],
+        Rules {
+            gravity: 0.3075,
+            max_fall_velocity: 5.455,
+            pipe_speed: 1.39,
+            pipe_gap: 90.0,
+            flap_noise_std: 0.15,
+            gravity_noise_std: 0.025,
+            ..Preset::Dqn.rules()
+        },
+    );
     for seed in 0..3 {
-        let (mut wait, mut flaps) = (0, 0);
-        let o = observe_with(rules.clone(), 500, seed, |_| {
-            if wait == 0 {
-                flaps += 1;
-                wait = if flaps % 12 == 0 { 30 } else { 6 };
-                Action::Flap
-            } else {
-                wait -= 1;
-                Action::Idle
-            }
-        });
+        let o = observe_letting_some_run(rules.clone(), 500, seed, 6, 12, 30);
         let m = o.model();
         assert_eq!(m.flap.kind, EffectKind::Path, "seed {seed}: {m}");
         assert!(
@@ -484,29 +498,19 @@ fn a_path_seen_to_go_on_by_a_few_flaps_stays_whole_as_more_come() {
     // guess. A bridge that asked every move seen there to be far from it cut the path again
     // at its 10th move, with its end open, once four to seven flaps had, and a bot that lets
     // the path run now and then sees that many in its first few pipes.
-    let moves = [-0.56, -1.65, -2.68, -3.61, -4.39, -5.01, -5.44, -5.66];
-    let rules = Rules {
-        gravity: 0.31,
-        max_fall_velocity: 5.24,
-        pipe_speed: 1.805,
-        pipe_gap: 124.0,
-        flap_noise_std: 0.15,
-        flap_mode: flappy::FlapMode::Path,
-        flap_path: moves.iter().chain(moves.iter().rev()).copied().collect(),
-        ..Preset::Dqn.rules()
-    };
+    let rules = bump_path(
+        &[-0.56, -1.65, -2.68, -3.61, -4.39, -5.01, -5.44, -5.66],
+        Rules {
+            gravity: 0.31,
+            max_fall_velocity: 5.24,
+            pipe_speed: 1.805,
+            pipe_gap: 124.0,
+            flap_noise_std: 0.15,
+            ..Preset::Dqn.rules()
+        },
+    );
     for seed in 0..6 {
-        let (mut wait, mut flaps) = (0, 0);
-        let o = observe_with(rules.clone(), 900, seed, |_| {
-            if wait == 0 {
-                flaps += 1;
-                wait = if flaps % 8 == 0 { 40 } else { 8 };
-                Action::Flap
-            } else {
-                wait -= 1;
-                Action::Idle
-            }
-        });
+        let o = observe_letting_some_run(rules.clone(), 900, seed, 8, 8, 40);
         let m = o.model();
         assert_eq!(m.flap.kind, EffectKind::Path, "seed {seed}: {m}");
         assert!(
