@@ -321,8 +321,9 @@ impl Observer {
                 f64::INFINITY
             };
             let free_fall = || past_path().filter(|t| t.u < uncapped_below);
+            let is_fall = |t: &&Transition| t.u_prev >= 0.0 && t.u > 0.0;
             let falls: Vec<f64> = free_fall()
-                .filter(|t| t.u_prev >= 0.0 && t.u > 0.0)
+                .filter(is_fall)
                 .map(|t| t.u - t.u_prev)
                 .collect();
             // A bird that flapped before it ever fell (where gravity is weak a flap's rise
@@ -346,7 +347,7 @@ impl Observer {
             });
             if round == 1
                 && let Some((g0, len0, max_fall0, fastest0, cap0)) = first_guess
-                && !rises_agree(g0, free_fall().filter(|t| !(t.u_prev >= 0.0 && t.u > 0.0)))
+                && !rises_agree(g0, free_fall().filter(|t| !is_fall(t)))
             {
                 // The moves between the path's end and the fall do not slow down as the falls
                 // do: the path goes on past where it was judged to end (a smooth rise slows
